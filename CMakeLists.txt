@@ -1,0 +1,33 @@
+cmake_minimum_required(VERSION 3.25)
+project(holiscene LANGUAGES CXX VERSION 0.1.0)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+add_compile_options(-Wall -Wextra)
+
+find_package(Threads REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(PkgConfig REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(fmt REQUIRED)
+find_package(CLI11 QUIET)
+pkg_check_modules(LMDB REQUIRED IMPORTED_TARGET lmdb)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+
+# Every include is rooted at the repository ("lib/core/status.h") or, for generated code, at
+# the build tree ("schemas/store.pb.h").
+include_directories(${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+
+add_subdirectory(schemas)
+add_subdirectory(lib/core)
+add_subdirectory(lib/store)
+add_subdirectory(lib/pipeline)
+add_subdirectory(cmd)
+
+enable_testing()
+add_subdirectory(tests)
+add_subdirectory(bench)

@@ -1,0 +1,14 @@
+# Executables are listed here explicitly, each a thin main over lib/pipeline.
+find_path(CLI11_INCLUDE_DIR CLI/CLI.hpp REQUIRED)
+add_library(hs_cmd_common STATIC common.cc)
+target_include_directories(hs_cmd_common PUBLIC ${CLI11_INCLUDE_DIR})
+target_link_libraries(hs_cmd_common PUBLIC hs_core)
+
+# Tools that decode values by schema name link every schema, whole.
+function(hs_executable name source)
+  add_executable(${name} ${source} $<TARGET_OBJECTS:hs_schemas_obj>)
+  target_link_libraries(${name} PRIVATE hs_cmd_common hs_pipeline)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+endfunction()
+
+hs_executable(hs-cache hs_cache.cc)

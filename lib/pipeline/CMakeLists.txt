@@ -1,0 +1,5 @@
+add_library(hs_pipeline STATIC
+  experiment.cc
+  cache_admin.cc
+)
+target_link_libraries(hs_pipeline PUBLIC hs_store hs_core)
