@@ -3,6 +3,8 @@
 #include <map>
 
 #include <fmt/format.h>
+#include <google/protobuf/text_format.h>
+#include <google/protobuf/unknown_field_set.h>
 
 #include "lib/core/proto_text.h"
 #include "lib/store/stage_key.h"
@@ -127,16 +129,27 @@ StatusOr<std::string> ShowKey(ArtifactStore& store, const std::string& key) {
   if (s.ok()) {
     std::string schema;
     HS_RETURN_IF_ERROR(VerifyEnvelope(bytes, key, &schema));
-    HS_ASSIGN_OR_RETURN(auto message, DecodeAnyEnvelope(bytes, key));
-    return fmt::format("# {} ({})\n{}", schema, FormatBytes(static_cast<int64_t>(bytes.size())),
-                       ToTextFormat(*message));
+    auto message = DecodeAnyEnvelope(bytes, key);
+    const std::string size = FormatBytes(static_cast<int64_t>(bytes.size()));
+    if (message.ok()) return fmt::format("# {} ({})\n{}", schema, size, ToTextFormat(**message));
+    if (!message.status().IsNotFound()) return message.status();
+    // A schema this build does not link: show the fields by number rather than nothing.
+    holiscene::Envelope envelope;
+    envelope.ParseFromArray(bytes.data(), static_cast<int>(bytes.size()));
+    google::protobuf::UnknownFieldSet fields;
+    fields.ParseFromString(envelope.payload());
+    std::string text;
+    google::protobuf::TextFormat::PrintUnknownFieldsToString(fields, &text);
+    return fmt::format("# {} ({}; schema not known to this build, fields by number)\n{}", schema,
+                       size, text);
   }
   if (!s.IsNotFound()) return s;
   // Not a value: a stage, "<stage>/<hex>" with or without the trailing '/'.
   std::string stage = key;
   while (!stage.empty() && stage.back() == '/') stage.pop_back();
+  auto as_key = ParseStoreKey(stage);
   auto parsed = ParseStageKey(stage);
-  if (!parsed.ok())
+  if (!parsed.ok() || !as_key->item.empty())
     return Status::NotFound(fmt::format("{}: no key '{}' (see hs-cache ls)", store.dir(), key));
   holiscene::Manifest manifest;
   int64_t items = 0;

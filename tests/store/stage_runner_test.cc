@@ -1,0 +1,182 @@
+// Tests for lib/store/stage_runner, in process: completion, cache hits, thread-count
+// invariance, errors and resumption.
+#include <atomic>
+#include <map>
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include "lib/core/rng.h"
+#include "lib/store/stage_runner.h"
+#include "tests/fixtures/fixture.pb.h"
+#include "tests/store/test_util.h"
+
+namespace hs {
+namespace {
+
+using holiscene::test::FixturePayload;
+using holiscene::test::FixtureStageConfig;
+using testing_util::TempDir;
+
+std::vector<std::string> Items(int n) {
+  std::vector<std::string> ids;
+  for (int i = 1; i <= n; ++i) ids.push_back(fmt::format("{:06}", i));
+  return ids;
+}
+
+ComputeFn Fixture(const FixtureStageConfig& config, std::atomic<int>* calls,
+                  std::string fail_on = "") {
+  return [&config, calls, fail_on](const std::string& item)
+             -> StatusOr<std::unique_ptr<google::protobuf::Message>> {
+    calls->fetch_add(1);
+    if (item == fail_on) return Status::InvalidArgument("field 'depth': negative");
+    auto out = std::make_unique<FixturePayload>();
+    out->set_item(item);
+    Rng rng = FrameRng(config.seed(), "fx", item);
+    out->mutable_data()->resize(config.payload_bytes());
+    for (char& c : *out->mutable_data()) c = static_cast<char>(rng.NextU64());
+    return std::unique_ptr<google::protobuf::Message>(std::move(out));
+  };
+}
+
+std::map<std::string, std::string> Dump(ArtifactStore& store, const StageKey& key) {
+  std::map<std::string, std::string> out;
+  auto txn = store.env().BeginRead();
+  EXPECT_TRUE(ScanPrefix(**txn, key.Prefix(), [&](std::string_view k, std::string_view v) {
+                if (k.substr(key.Prefix().size()) != kManifestItem) out.emplace(k, v);
+                return true;
+              }).ok());
+  return out;
+}
+
+RunnerOptions Quiet(int threads, int batch) {
+  RunnerOptions o;
+  o.threads = threads;
+  o.batch_items = batch;
+  o.progress = Progress::Mode::kSilent;
+  return o;
+}
+
+TEST(StageRunnerTest, CompletesThenIsACacheHit) {
+  TempDir dir;
+  auto store = ArtifactStore::Open(dir.Sub("store"));
+  ASSERT_TRUE(store.ok());
+  FixtureStageConfig config;
+  std::atomic<int> calls{0};
+  const StageDefinition def{"fx", 1, &config, {}};
+  auto first = RunPerFrameStage(**store, def, Items(37), Fixture(config, &calls), Quiet(2, 5));
+  ASSERT_TRUE(first.ok()) << first.status().ToString();
+  EXPECT_FALSE(first->cache_hit);
+  EXPECT_EQ(first->computed, 37);
+  EXPECT_EQ(calls.load(), 37);
+  auto manifest = ReadManifest(**store, first->key);
+  ASSERT_TRUE(manifest.ok());
+  EXPECT_TRUE(manifest->complete());
+  EXPECT_EQ(manifest->items_done(), 37);
+  EXPECT_EQ(manifest->items_expected(), 37);
+  EXPECT_EQ(manifest->stage(), "fx");
+  EXPECT_EQ(manifest->key_hex(), first->key.hex());
+  EXPECT_NE(manifest->config_text().find("payload_bytes: 1000"), std::string::npos);
+  EXPECT_EQ(manifest->runs(), 1);
+  EXPECT_EQ(Dump(**store, first->key).size(), 37u);
+  EXPECT_TRUE(RequireComplete(**store, first->key).ok());
+
+  auto second = RunPerFrameStage(**store, def, Items(37), Fixture(config, &calls), Quiet(2, 5));
+  ASSERT_TRUE(second.ok());
+  EXPECT_TRUE(second->cache_hit);
+  EXPECT_EQ(second->computed, 0);
+  EXPECT_EQ(calls.load(), 37);
+  EXPECT_EQ(second->key, first->key);
+}
+
+TEST(StageRunnerTest, ResultsDoNotDependOnThreadsOrBatches) {
+  TempDir dir;
+  FixtureStageConfig config;
+  std::atomic<int> calls{0};
+  std::map<std::string, std::string> reference;
+  StageKey reference_key;
+  for (auto [threads, batch] : {std::pair{1, 1}, {2, 7}, {5, 64}}) {
+    auto store = ArtifactStore::Open(dir.Sub(fmt::format("s{}_{}", threads, batch)));
+    ASSERT_TRUE(store.ok());
+    config.set_threads(threads);  // not in the key
+    auto r = RunPerFrameStage(**store, {"fx", 1, &config, {}}, Items(50), Fixture(config, &calls),
+                              Quiet(threads, batch));
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    const auto dump = Dump(**store, r->key);
+    if (reference.empty()) {
+      reference = dump;
+      reference_key = r->key;
+    } else {
+      EXPECT_EQ(r->key, reference_key);
+      EXPECT_EQ(dump, reference);
+    }
+  }
+  EXPECT_EQ(reference.size(), 50u);
+}
+
+TEST(StageRunnerTest, AnErrorNamesTheItemKeepsFinishedWorkAndAResumeDoesTheRest) {
+  TempDir dir;
+  auto store = ArtifactStore::Open(dir.Sub("store"));
+  ASSERT_TRUE(store.ok());
+  FixtureStageConfig config;
+  std::atomic<int> calls{0};
+  const StageDefinition def{"fx", 1, &config, {}};
+  auto failed = RunPerFrameStage(**store, def, Items(40), Fixture(config, &calls, "000031"),
+                                 Quiet(1, 4));
+  ASSERT_FALSE(failed.ok());
+  EXPECT_NE(failed.status().message().find("000031"), std::string::npos)
+      << failed.status().message();
+  EXPECT_NE(failed.status().message().find("field 'depth'"), std::string::npos);
+  const StageKey key = KeyOf(def);
+  auto manifest = ReadManifest(**store, key);
+  ASSERT_TRUE(manifest.ok());
+  EXPECT_FALSE(manifest->complete());
+  const size_t kept = Dump(**store, key).size();
+  EXPECT_EQ(kept, 30u);  // one thread: items 1..30 were computed before 31 failed
+  EXPECT_EQ(RequireComplete(**store, key).code(), StatusCode::kFailedPrecondition);
+
+  calls = 0;
+  auto resumed = RunPerFrameStage(**store, def, Items(40), Fixture(config, &calls), Quiet(2, 4));
+  ASSERT_TRUE(resumed.ok()) << resumed.status().ToString();
+  EXPECT_EQ(resumed->skipped, 30);
+  EXPECT_EQ(resumed->computed, 10);
+  EXPECT_EQ(calls.load(), 10);
+  manifest = ReadManifest(**store, key);
+  EXPECT_TRUE(manifest->complete());
+  EXPECT_EQ(manifest->runs(), 2);
+
+  // Equal to an uninterrupted run.
+  auto clean = ArtifactStore::Open(dir.Sub("clean"));
+  ASSERT_TRUE(RunPerFrameStage(**clean, def, Items(40), Fixture(config, &calls), Quiet(2, 4)).ok());
+  EXPECT_EQ(Dump(**store, key), Dump(**clean, key));
+}
+
+TEST(StageRunnerTest, RejectsBadDefinitions) {
+  TempDir dir;
+  auto store = ArtifactStore::Open(dir.Sub("store"));
+  FixtureStageConfig config;
+  std::atomic<int> calls{0};
+  EXPECT_TRUE(RunPerFrameStage(**store, {"Bad/Name", 1, &config, {}}, Items(2),
+                               Fixture(config, &calls), Quiet(1, 1))
+                  .status()
+                  .IsInvalidArgument());
+  EXPECT_TRUE(RunPerFrameStage(**store, {"fx", 1, &config, {}}, {"a", "a"},
+                               Fixture(config, &calls), Quiet(1, 1))
+                  .status()
+                  .IsInvalidArgument());
+  EXPECT_EQ(calls.load(), 0);
+}
+
+TEST(StageRunnerTest, EmptyItemListCompletesAtOnce) {
+  TempDir dir;
+  auto store = ArtifactStore::Open(dir.Sub("store"));
+  FixtureStageConfig config;
+  std::atomic<int> calls{0};
+  auto r = RunPerFrameStage(**store, {"fx", 1, &config, {}}, {}, Fixture(config, &calls),
+                            Quiet(1, 1));
+  ASSERT_TRUE(r.ok());
+  EXPECT_TRUE(RequireComplete(**store, r->key).ok());
+}
+
+}  // namespace
+}  // namespace hs
