@@ -45,7 +45,7 @@ StatusOr<std::vector<StageListing>> ListStages(ArtifactStore& store, const std::
         return false;
       }
       l.has_manifest = true;
-    } else {
+    } else if (!parsed.ok() || !IsStageLevelItem(parsed->item)) {
       l.items++;
     }
     return true;
@@ -82,7 +82,7 @@ StatusOr<VerifyReport> VerifyStore(ArtifactStore& store) {
         c.complete = m.complete();
         c.expected = m.items_expected();
       }
-    } else {
+    } else if (!IsStageLevelItem(parsed->item)) {
       c.items++;
     }
     return true;
@@ -155,7 +155,7 @@ StatusOr<std::string> ShowKey(ArtifactStore& store, const std::string& key) {
   int64_t items = 0;
   const std::string prefix = parsed->Prefix();
   HS_RETURN_IF_ERROR(ScanPrefix(*txn, prefix, [&](std::string_view k, std::string_view) {
-    if (k.substr(prefix.size()) != kManifestItem) items++;
+    if (!IsStageLevelItem(k.substr(prefix.size()))) items++;
     return true;
   }));
   const Status ms = GetMessage(*txn, parsed->ManifestKey(), &manifest);

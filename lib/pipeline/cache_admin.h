@@ -15,7 +15,7 @@ namespace hs {
 struct StageListing {
   std::string stage;
   std::string hex;
-  int64_t items = 0;          // values other than the manifest
+  int64_t items = 0;          // per-frame values (not the manifest or other '@' items)
   int64_t bytes = 0;          // keys + values
   bool has_manifest = false;
   holiscene::Manifest manifest;  // when has_manifest

@@ -19,6 +19,10 @@ namespace hs {
 
 inline constexpr std::string_view kManifestItem = "@manifest";
 
+// Items whose name starts with '@' (the manifest, a dataset's "@split") are stage-level values,
+// not per-frame ones: they are not counted as frames.
+inline bool IsStageLevelItem(std::string_view item) { return !item.empty() && item[0] == '@'; }
+
 struct StageKey {
   std::string stage;
   Hash128 hash;

@@ -101,7 +101,8 @@ Status RequireComplete(ArtifactStore& store, const StageKey& key) {
 StatusOr<StageRunSummary> RunPerFrameStage(ArtifactStore& store, const StageDefinition& def,
                                            const std::vector<std::string>& items,
                                            const ComputeFn& compute,
-                                           const RunnerOptions& options) {
+                                           const RunnerOptions& options,
+                                           const std::vector<StageLevelItem>& stage_items) {
   const auto start = std::chrono::steady_clock::now();
   HS_RETURN_IF_ERROR(ValidateStageName(def.stage));
   if (def.config == nullptr)
@@ -110,10 +111,19 @@ StatusOr<StageRunSummary> RunPerFrameStage(ArtifactStore& store, const StageDefi
     std::unordered_set<std::string> seen;
     for (const std::string& item : items) {
       HS_RETURN_IF_ERROR(ValidateItemName(item).WithContext("stage " + def.stage));
+      if (IsStageLevelItem(item))
+        return Status::InvalidArgument(
+            fmt::format("stage {}: frame item '{}' may not start with '@'", def.stage, item));
       if (!seen.insert(item).second)
         return Status::InvalidArgument(
             fmt::format("stage {}: item '{}' listed twice", def.stage, item));
     }
+  }
+  for (const StageLevelItem& extra : stage_items) {
+    if (!IsStageLevelItem(extra.item) || extra.item == kManifestItem || extra.message == nullptr)
+      return Status::InvalidArgument(fmt::format(
+          "stage {}: stage-level item '{}' must start with '@' and have a value", def.stage,
+          extra.item));
   }
   std::string config_text;
   StageRunSummary summary;
@@ -138,7 +148,7 @@ StatusOr<StageRunSummary> RunPerFrameStage(ArtifactStore& store, const StageDefi
     const std::string prefix = key.Prefix();
     HS_RETURN_IF_ERROR(ScanPrefix(*txn, prefix, [&](std::string_view k, std::string_view) {
       const std::string_view item = k.substr(prefix.size());
-      if (item != kManifestItem) done.emplace(item);
+      if (!IsStageLevelItem(item)) done.emplace(item);
       return true;
     }));
   }
@@ -168,7 +178,11 @@ StatusOr<StageRunSummary> RunPerFrameStage(ArtifactStore& store, const StageDefi
     for (const Encoded& e : batch) HS_RETURN_IF_ERROR(txn->Put(key.ItemKey(e.item), e.bytes));
     items_done += static_cast<int64_t>(batch.size());
     manifest.set_items_done(items_done);
-    manifest.set_complete(items_done == static_cast<int64_t>(items.size()));
+    const bool complete = items_done == static_cast<int64_t>(items.size());
+    if (complete)
+      for (const StageLevelItem& extra : stage_items)
+        HS_RETURN_IF_ERROR(PutMessage(*txn, key.ItemKey(extra.item), *extra.message));
+    manifest.set_complete(complete);
     manifest.set_wall_seconds(
         previous_seconds +
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());

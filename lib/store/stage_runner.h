@@ -52,6 +52,12 @@ struct StageRunSummary {
   double seconds = 0;
 };
 
+// A stage-level value ("@split", ...) written in the transaction that completes the stage.
+struct StageLevelItem {
+  std::string item;  // starts with '@'
+  const google::protobuf::Message* message = nullptr;
+};
+
 using ComputeFn =
     std::function<StatusOr<std::unique_ptr<google::protobuf::Message>>(const std::string& item)>;
 
@@ -60,7 +66,8 @@ StageKey KeyOf(const StageDefinition& def, std::string* canonical_text = nullptr
 StatusOr<StageRunSummary> RunPerFrameStage(ArtifactStore& store, const StageDefinition& def,
                                            const std::vector<std::string>& items,
                                            const ComputeFn& compute,
-                                           const RunnerOptions& options = {});
+                                           const RunnerOptions& options = {},
+                                           const std::vector<StageLevelItem>& stage_items = {});
 
 // The manifest of a stage: NotFound if the stage never committed anything.
 StatusOr<holiscene::Manifest> ReadManifest(ArtifactStore& store, const StageKey& key);

@@ -64,7 +64,10 @@ TEST(StageRunnerTest, CompletesThenIsACacheHit) {
   FixtureStageConfig config;
   std::atomic<int> calls{0};
   const StageDefinition def{"fx", 1, &config, {}};
-  auto first = RunPerFrameStage(**store, def, Items(37), Fixture(config, &calls), Quiet(2, 5));
+  FixturePayload summary_value;
+  summary_value.set_item("all");
+  auto first = RunPerFrameStage(**store, def, Items(37), Fixture(config, &calls), Quiet(2, 5),
+                                {{"@summary", &summary_value}});
   ASSERT_TRUE(first.ok()) << first.status().ToString();
   EXPECT_FALSE(first->cache_hit);
   EXPECT_EQ(first->computed, 37);
@@ -78,8 +81,12 @@ TEST(StageRunnerTest, CompletesThenIsACacheHit) {
   EXPECT_EQ(manifest->key_hex(), first->key.hex());
   EXPECT_NE(manifest->config_text().find("payload_bytes: 1000"), std::string::npos);
   EXPECT_EQ(manifest->runs(), 1);
-  EXPECT_EQ(Dump(**store, first->key).size(), 37u);
   EXPECT_TRUE(RequireComplete(**store, first->key).ok());
+  // The stage-level item is written with the last frame and is not counted as a frame.
+  FixturePayload stored_summary;
+  ASSERT_TRUE((*store)->Get(first->key.ItemKey("@summary"), &stored_summary).ok());
+  EXPECT_EQ(stored_summary.item(), "all");
+  EXPECT_EQ(Dump(**store, first->key).size(), 38u);
 
   auto second = RunPerFrameStage(**store, def, Items(37), Fixture(config, &calls), Quiet(2, 5));
   ASSERT_TRUE(second.ok());
@@ -121,8 +128,9 @@ TEST(StageRunnerTest, AnErrorNamesTheItemKeepsFinishedWorkAndAResumeDoesTheRest)
   FixtureStageConfig config;
   std::atomic<int> calls{0};
   const StageDefinition def{"fx", 1, &config, {}};
+  FixturePayload summary_value;
   auto failed = RunPerFrameStage(**store, def, Items(40), Fixture(config, &calls, "000031"),
-                                 Quiet(1, 4));
+                                 Quiet(1, 4), {{"@summary", &summary_value}});
   ASSERT_FALSE(failed.ok());
   EXPECT_NE(failed.status().message().find("000031"), std::string::npos)
       << failed.status().message();
@@ -133,6 +141,8 @@ TEST(StageRunnerTest, AnErrorNamesTheItemKeepsFinishedWorkAndAResumeDoesTheRest)
   EXPECT_FALSE(manifest->complete());
   const size_t kept = Dump(**store, key).size();
   EXPECT_EQ(kept, 30u);  // one thread: items 1..30 were computed before 31 failed
+  FixturePayload absent;
+  EXPECT_TRUE((*store)->Get(key.ItemKey("@summary"), &absent).IsNotFound());
   EXPECT_EQ(RequireComplete(**store, key).code(), StatusCode::kFailedPrecondition);
 
   calls = 0;
