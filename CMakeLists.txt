@@ -25,6 +25,7 @@ include_directories(${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
 add_subdirectory(schemas)
 add_subdirectory(lib/core)
 add_subdirectory(lib/store)
+add_subdirectory(lib/io)
 add_subdirectory(lib/pipeline)
 add_subdirectory(cmd)
 

@@ -12,3 +12,4 @@ function(hs_executable name source)
 endfunction()
 
 hs_executable(hs-cache hs_cache.cc)
+hs_executable(hs-import hs_import.cc)

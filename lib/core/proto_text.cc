@@ -284,7 +284,7 @@ std::string ToTextFormat(const pb::Message& message) {
   std::string out;
   pb::TextFormat::Printer printer;
   printer.SetUseUtf8StringEscaping(true);
-  printer.SetTruncateStringFieldLongerThan(256);
+  printer.SetTruncateStringFieldLongerThan(48);
   printer.PrintToString(message, &out);
   return out;
 }
