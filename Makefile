@@ -20,10 +20,13 @@ DEB_PACKAGES := \
   libxxhash-dev \
   libcli11-dev \
   libspdlog-dev libfmt-dev \
+  libopencv-dev \
+  libeigen3-dev \
+  libmatio-dev libhdf5-dev \
   libgtest-dev libgmock-dev libbenchmark-dev \
   clang-format
 
-.PHONY: all deps build test bench demo format clean configure
+.PHONY: all deps build test bench demo real-frames format clean configure
 
 all: build
 
@@ -53,7 +56,11 @@ bench: build
 	bench/run.sh $(BUILD_DIR)
 
 demo: build
-	experiments/demo/run.sh $(BUILD_DIR)
+	HS_CACHE=$(CACHE) experiments/demo/run.sh $(BUILD_DIR)
+
+# One target per experiment under experiments/ (see experiments/Makefile).
+real-frames: build
+	$(MAKE) -C experiments $@ BIN=$(CURDIR)/$(BUILD_DIR)/bin CACHE=$(CACHE)
 
 format: deps
 	find cmd lib tests bench -name '*.h' -o -name '*.cc' | xargs clang-format -i

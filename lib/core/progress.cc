@@ -29,7 +29,7 @@ std::string FormatProgress(const std::string& label, int64_t done, int64_t total
   if (elapsed_seconds > 0 && done > 0) {
     const double rate = static_cast<double>(done) / elapsed_seconds;
     out += fmt::format("  {:.3g} {}/s", rate, unit);
-    if (total >= done) out += "  " + FormatDuration((total - done) / rate) + " left";
+    if (total > done) out += "  " + FormatDuration((total - done) / rate) + " left";
   }
   return out;
 }
