@@ -6,89 +6,256 @@
 #include <fmt/format.h>
 
 #include "lib/io/frame_folder.h"
+#include "lib/io/nyu_mat.h"
+#include "lib/io/png.h"
+#include "lib/io/sunrgbd.h"
 #include "schemas/dataset.pb.h"
 
 namespace hs {
 namespace {
 
+namespace fs = std::filesystem;
+using holiscene::DatasetConfig;
+
+// The names of NYUv2's 13-class labels (label13 files): label i is kNyu13[i - 1].
+const std::vector<std::string> kNyu13 = {"bed",   "books",     "ceiling", "chair", "floor",
+                                         "furniture", "objects", "picture", "sofa", "table",
+                                         "tv",    "wall",      "window"};
+
+// One source of frames, whatever its format.
 struct Source {
-  FrameFolder folder;
+  std::vector<std::string> items;  // frame ids, in order
+  std::vector<std::string> files;  // what the key fingerprints
+  holiscene::Split split;
+  holiscene::LabelNames labels;
+  std::function<StatusOr<holiscene::Frame>(const std::string& item)> read;
+  std::shared_ptr<void> keep_alive;  // reader state the `read` function uses
+};
+
+std::string Resolve(const std::string& path, const std::string& base) {
+  fs::path p(path);
+  if (p.is_relative()) p = fs::path(base) / p;
+  return p.lexically_normal().string();
+}
+
+Status AddToSplit(const DatasetConfig& config, const std::string& item, holiscene::Split* split) {
+  if (config.folder_split() == "train") split->add_train(item);
+  else if (config.folder_split() == "test") split->add_test(item);
+  else
+    return Status::InvalidArgument(fmt::format(
+        "dataset.folder_split: '{}' (expected \"train\" or \"test\")", config.folder_split()));
+  return Status::OK();
+}
+
+void SetIntrinsics(const holiscene::IntrinsicsConfig& c, holiscene::CameraIntrinsics* k) {
+  k->set_fx(c.fx());
+  k->set_fy(c.fy());
+  k->set_cx(c.cx());
+  k->set_cy(c.cy());
+}
+
+StatusOr<Source> FolderSource(const DatasetConfig& config, const std::string& path) {
+  auto folder = std::make_shared<FrameFolder>();
+  HS_ASSIGN_OR_RETURN(*folder, ListFrameFolder(path));
+  if (config.max_frames() > 0 && static_cast<int>(folder->frames.size()) > config.max_frames())
+    folder->frames.resize(config.max_frames());
+  Source s;
+  auto by_name = std::make_shared<std::map<std::string, FolderFrameFiles>>();
+  std::string label_set;
+  for (const FolderFrameFiles& f : folder->frames) {
+    HS_RETURN_IF_ERROR(ValidateItemName(f.name).WithContext(f.rgb));
+    s.items.push_back(f.name);
+    HS_RETURN_IF_ERROR(AddToSplit(config, f.name, &s.split));
+    s.files.push_back(f.rgb);
+    s.files.push_back(f.depth);
+    if (!f.label.empty()) {
+      s.files.push_back(f.label);
+      if (!label_set.empty() && label_set != f.label_set)
+        return Status::InvalidArgument(fmt::format(
+            "{}: frames use different label sets ('{}' and '{}')", path, label_set, f.label_set));
+      label_set = f.label_set;
+    }
+    (*by_name)[f.name] = f;
+  }
+  s.labels.set_label_set(label_set);
+  if (label_set == "label13")
+    for (const std::string& n : kNyu13) s.labels.add_names(n);
+  holiscene::CameraIntrinsics intrinsics;
+  if (folder->intrinsics) {
+    intrinsics = *folder->intrinsics;
+    s.files.push_back(folder->dir + "/intrinsics.txt");
+  } else {
+    SetIntrinsics(config.intrinsics(), &intrinsics);
+  }
+  s.read = [by_name, intrinsics](const std::string& item) {
+    return ReadFolderFrame(by_name->at(item), intrinsics);
+  };
+  s.keep_alive = folder;
+  return s;
+}
+
+StatusOr<Source> SunSource(const DatasetConfig& config, const std::string& path) {
+  HS_ASSIGN_OR_RETURN(std::vector<std::string> names, ListSunFrames(path));
+  if (config.max_frames() > 0 && static_cast<int>(names.size()) > config.max_frames())
+    names.resize(config.max_frames());
+  Source s;
+  for (const std::string& n : names) {
+    HS_RETURN_IF_ERROR(ValidateItemName(n).WithContext(path));
+    s.items.push_back(n);
+    HS_RETURN_IF_ERROR(AddToSplit(config, n, &s.split));
+    for (const char* part : {"image/%s.jpg", "calib/%s.txt", "depth/%s.mat", "label/%s.txt"}) {
+      std::string rel(part);
+      rel.replace(rel.find("%s"), 2, n);
+      const std::string file = path + "/" + rel;
+      if (rel.rfind("label/", 0) == 0 && !fs::exists(file)) continue;
+      s.files.push_back(file);
+    }
+  }
+  s.read = [path](const std::string& item) -> StatusOr<holiscene::Frame> {
+    HS_ASSIGN_OR_RETURN(SunFrame sun, ReadSunFrame(path, item));
+    holiscene::Frame f;
+    f.set_id(item);
+    f.set_source("sunrgbd");
+    f.set_source_name(item);
+    f.set_width(sun.rgb.cols);
+    f.set_height(sun.rgb.rows);
+    auto* k = f.mutable_intrinsics();
+    k->set_fx(sun.k(0, 0));
+    k->set_fy(sun.k(1, 1));
+    k->set_cx(sun.k(0, 2));
+    k->set_cy(sun.k(1, 2));
+    k->set_width(sun.rgb.cols);
+    k->set_height(sun.rgb.rows);
+    HS_ASSIGN_OR_RETURN(*f.mutable_rgb_png(), EncodePng(sun.rgb, item));
+    HS_ASSIGN_OR_RETURN(*f.mutable_depth_png(), EncodePng(sun.depth_mm, item));
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) f.mutable_room_from_camera_prior()->add_m(sun.room_from_camera(r, c));
+    for (const SunBox& b : sun.boxes) {
+      holiscene::GroundTruthObject* o = f.add_given_objects();
+      o->set_raw_name(b.class_name);
+      auto* cub = o->mutable_cuboid();
+      cub->mutable_centre()->set_x(b.centre.x());
+      cub->mutable_centre()->set_y(b.centre.y());
+      cub->mutable_centre()->set_z(b.centre.z());
+      cub->mutable_size()->set_x(b.size.x());
+      cub->mutable_size()->set_y(b.size.y());
+      cub->mutable_size()->set_z(b.size.z());
+      cub->set_yaw(b.yaw);
+    }
+    return f;
+  };
+  return s;
+}
+
+StatusOr<Source> NyuSource(const DatasetConfig& config, const std::string& path,
+                           const std::string& experiment_dir) {
+  HS_ASSIGN_OR_RETURN(NyuMatReader reader, NyuMatReader::Open(path));
+  auto shared = std::make_shared<NyuMatReader>(std::move(reader));
+  const std::string splits_path =
+      config.splits_path().empty()
+          ? (fs::path(path).parent_path() / "splits.mat").string()
+          : Resolve(config.splits_path(), experiment_dir);
+  HS_ASSIGN_OR_RETURN(NyuSplits splits, ReadNyuSplits(splits_path, shared->num_frames()));
+  int frames = shared->num_frames();
+  if (config.max_frames() > 0) frames = std::min(frames, config.max_frames());
+  Source s;
+  for (int i = 0; i < frames; ++i) s.items.push_back(fmt::format("{:06}", i + 1));
+  for (int n : splits.train)
+    if (n <= frames) s.split.add_train(fmt::format("{:06}", n));
+  for (int n : splits.test)
+    if (n <= frames) s.split.add_test(fmt::format("{:06}", n));
+  s.files = {path, splits_path};
+  s.labels.set_label_set("nyu-labeled");
+  for (const std::string& n : shared->names()) s.labels.add_names(n);
+  s.read = [shared](const std::string& item) -> StatusOr<holiscene::Frame> {
+    const int index = std::stoi(item) - 1;
+    HS_ASSIGN_OR_RETURN(NyuImage image, shared->ReadFrame(index));
+    const int w = image.width, h = image.height;
+    holiscene::Frame f;
+    f.set_id(item);
+    f.set_source("nyuv2");
+    f.set_source_name(image.scene);
+    f.set_scene_type(image.scene_type);
+    f.set_width(w);
+    f.set_height(h);
+    for (float a : image.accel) f.add_accel(a);
+    const cv::Mat rgb(h, w, CV_8UC3, image.rgb.data());
+    HS_ASSIGN_OR_RETURN(*f.mutable_rgb_png(), EncodePng(rgb, item));
+    // Metres to millimetres: Kinect depth is not finer than a millimetre anywhere in its range.
+    auto to_mm = [&](const std::vector<float>& m) {
+      cv::Mat mm(h, w, CV_16UC1);
+      for (int i = 0; i < w * h; ++i)
+        mm.at<uint16_t>(i / w, i % w) =
+            static_cast<uint16_t>(std::min(65535.0f, std::round(m[i] * 1000.0f)));
+      return mm;
+    };
+    HS_ASSIGN_OR_RETURN(*f.mutable_depth_png(), EncodePng(to_mm(image.depth), item));
+    HS_ASSIGN_OR_RETURN(*f.mutable_raw_depth_png(), EncodePng(to_mm(image.raw_depth), item));
+    const cv::Mat labels(h, w, CV_16UC1, image.labels.data());
+    HS_ASSIGN_OR_RETURN(*f.mutable_labels_png(), EncodePng(labels, item));
+    cv::Mat instances;
+    cv::Mat(h, w, CV_8UC1, image.instances.data()).convertTo(instances, CV_16U);
+    HS_ASSIGN_OR_RETURN(*f.mutable_instances_png(), EncodePng(instances, item));
+    f.set_label_set("nyu-labeled");
+    return f;
+  };
+  s.keep_alive = shared;
+  return s;
+}
+
+struct OpenedSource {
+  Source source;
   StageKey fingerprint;  // stands in the key for the files read
 };
 
-StatusOr<Source> OpenSource(const holiscene::DatasetConfig& config,
-                            const std::string& experiment_dir) {
+StatusOr<OpenedSource> OpenSource(const DatasetConfig& config, const std::string& experiment_dir) {
   if (config.path().empty())
     return Status::InvalidArgument("dataset.path: not set (the folder or file to import)");
-  std::filesystem::path path(config.path());
-  if (path.is_relative()) path = std::filesystem::path(experiment_dir) / path;
-  if (config.source() != holiscene::DatasetConfig::FOLDER)
-    return Status::FailedPrecondition(fmt::format(
-        "dataset.source {}: this importer is not built yet (only FOLDER is)",
-        holiscene::DatasetConfig::Source_Name(config.source())));
-  Source source;
-  HS_ASSIGN_OR_RETURN(source.folder, ListFrameFolder(path.lexically_normal().string()));
-  if (config.max_frames() > 0 &&
-      static_cast<int>(source.folder.frames.size()) > config.max_frames())
-    source.folder.frames.resize(config.max_frames());
-  std::vector<std::string> files;
-  for (const FolderFrameFiles& f : source.folder.frames) {
-    files.push_back(f.rgb);
-    files.push_back(f.depth);
-    if (!f.label.empty()) files.push_back(f.label);
+  const std::string path = Resolve(config.path(), experiment_dir);
+  OpenedSource opened;
+  switch (config.source()) {
+    case DatasetConfig::FOLDER: {
+      HS_ASSIGN_OR_RETURN(opened.source, FolderSource(config, path));
+      break;
+    }
+    case DatasetConfig::SUNRGBD: {
+      HS_ASSIGN_OR_RETURN(opened.source, SunSource(config, path));
+      break;
+    }
+    case DatasetConfig::NYUV2: {
+      HS_ASSIGN_OR_RETURN(opened.source, NyuSource(config, path, experiment_dir));
+      break;
+    }
   }
-  if (source.folder.intrinsics) files.push_back(source.folder.dir + "/intrinsics.txt");
-  HS_ASSIGN_OR_RETURN(Hash128 h, FingerprintFiles(files));
-  source.fingerprint = StageKey{"files", h};
-  return source;
+  HS_ASSIGN_OR_RETURN(Hash128 h, FingerprintFiles(opened.source.files));
+  opened.fingerprint = StageKey{"files", h};
+  return opened;
 }
 
 }  // namespace
 
 StatusOr<StageKey> DatasetStageKey(const holiscene::ExperimentConfig& experiment,
                                    const std::string& experiment_dir) {
-  HS_ASSIGN_OR_RETURN(Source source, OpenSource(experiment.dataset(), experiment_dir));
-  return KeyOf({"dataset", kDatasetCodeVersion, &experiment.dataset(), {source.fingerprint}});
+  HS_ASSIGN_OR_RETURN(OpenedSource opened, OpenSource(experiment.dataset(), experiment_dir));
+  return KeyOf({"dataset", kDatasetCodeVersion, &experiment.dataset(), {opened.fingerprint}});
 }
 
 StatusOr<StageRunSummary> RunDatasetStage(ArtifactStore& store,
                                           const holiscene::ExperimentConfig& experiment,
                                           const std::string& experiment_dir,
                                           const RunnerOptions& options) {
-  const holiscene::DatasetConfig& config = experiment.dataset();
-  const std::string& split_name = config.folder_split();
-  if (split_name != "train" && split_name != "test")
-    return Status::InvalidArgument(
-        fmt::format("dataset.folder_split: '{}' (expected \"train\" or \"test\")", split_name));
-  HS_ASSIGN_OR_RETURN(Source source, OpenSource(config, experiment_dir));
-
-  holiscene::CameraIntrinsics intrinsics;
-  if (source.folder.intrinsics) {
-    intrinsics = *source.folder.intrinsics;
-  } else {
-    intrinsics.set_fx(config.intrinsics().fx());
-    intrinsics.set_fy(config.intrinsics().fy());
-    intrinsics.set_cx(config.intrinsics().cx());
-    intrinsics.set_cy(config.intrinsics().cy());
-  }
-  std::vector<std::string> items;
-  std::map<std::string, const FolderFrameFiles*> by_name;
-  holiscene::Split split;
-  for (const FolderFrameFiles& f : source.folder.frames) {
-    HS_RETURN_IF_ERROR(ValidateItemName(f.name).WithContext(f.rgb));
-    items.push_back(f.name);
-    by_name[f.name] = &f;
-    (split_name == "train" ? split.add_train() : split.add_test())->assign(f.name);
-  }
-  const StageDefinition def{"dataset", kDatasetCodeVersion, &config, {source.fingerprint}};
+  const DatasetConfig& config = experiment.dataset();
+  HS_ASSIGN_OR_RETURN(OpenedSource opened, OpenSource(config, experiment_dir));
+  const Source& source = opened.source;
+  const StageDefinition def{"dataset", kDatasetCodeVersion, &config, {opened.fingerprint}};
   return RunPerFrameStage(
-      store, def, items,
+      store, def, source.items,
       [&](const std::string& item) -> StatusOr<std::unique_ptr<google::protobuf::Message>> {
-        HS_ASSIGN_OR_RETURN(holiscene::Frame frame, ReadFolderFrame(*by_name.at(item), intrinsics));
+        HS_ASSIGN_OR_RETURN(holiscene::Frame frame, source.read(item));
         return std::unique_ptr<google::protobuf::Message>(
             std::make_unique<holiscene::Frame>(std::move(frame)));
       },
-      options, {{"@split", &split}});
+      options, {{"@split", &source.split}, {"@labels", &source.labels}});
 }
 
 }  // namespace hs

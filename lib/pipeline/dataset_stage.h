@@ -1,9 +1,10 @@
 // Stage "dataset" (hs-import): frames and the split into the store.
 //
-// Items: one holiscene.Frame per frame (id = its name), plus "@split" (holiscene.Split) written
-// with the last frame. The key covers the dataset section and a fingerprint of the source
-// files' contents, so moving the folder keeps the cache and editing a file invalidates it.
-// Built so far: the FOLDER source. NYUV2 and SUNRGBD return FailedPrecondition saying so.
+// Items: one holiscene.Frame per frame, plus "@split" (holiscene.Split) and "@labels"
+// (holiscene.LabelNames) written with the last frame. Frame ids: a folder's NAME, a SUN RGB-D
+// file stem, or NYU's 1-based index zero-padded to six digits ("000001"). The key covers the
+// dataset section and a fingerprint of the source files' contents (frame_folder.h), so moving a
+// dataset keeps the cache and editing a file invalidates it.
 #pragma once
 
 #include <string>

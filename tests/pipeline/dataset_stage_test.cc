@@ -83,14 +83,35 @@ TEST(DatasetStageTest, ABadFrameLeavesNoCompleteStage) {
   EXPECT_TRUE((*store)->Get(key->ItemKey("@split"), &split).IsNotFound());
 }
 
-TEST(DatasetStageTest, UnbuiltSourcesSaySo) {
+TEST(DatasetStageTest, ImportsTheRealSunRgbdFramesWithTheirBoxes) {
   testing_util::TempDir dir;
   auto store = ArtifactStore::Open(dir.Sub("cache"));
-  auto experiment = Folder(kFrames);
+  auto experiment = Folder(std::string(HS_SHARED_DIR) + "/data/real/sunrgbd-frames");
+  experiment.mutable_dataset()->set_source(holiscene::DatasetConfig::SUNRGBD);
+  auto run = RunDatasetStage(**store, experiment, "/", Quiet());
+  ASSERT_TRUE(run.ok()) << run.status().ToString();
+  EXPECT_EQ(run->computed, 2);
+  holiscene::Frame frame;
+  ASSERT_TRUE((*store)->Get(run->key.ItemKey("000001"), &frame).ok());
+  EXPECT_EQ(frame.width(), 730);
+  EXPECT_EQ(frame.height(), 530);
+  EXPECT_EQ(frame.intrinsics().fx(), 529.5);
+  EXPECT_EQ(frame.intrinsics().cx(), 365);
+  ASSERT_EQ(frame.given_objects_size(), 6);
+  EXPECT_EQ(frame.given_objects(0).raw_name(), "bed");
+  EXPECT_NEAR(frame.given_objects(0).cuboid().size().x(), 2 * 0.943792, 1e-9);
+  EXPECT_EQ(frame.room_from_camera_prior().m_size(), 9);
+}
+
+TEST(DatasetStageTest, AMissingNyuFileIsNotFoundNamingIt) {
+  testing_util::TempDir dir;
+  auto store = ArtifactStore::Open(dir.Sub("cache"));
+  auto experiment = Folder(dir.Sub("nyu_depth_v2_labeled.mat"));
   experiment.mutable_dataset()->set_source(holiscene::DatasetConfig::NYUV2);
   auto run = RunDatasetStage(**store, experiment, "/", Quiet());
-  EXPECT_EQ(run.status().code(), StatusCode::kFailedPrecondition);
-  EXPECT_NE(run.status().message().find("not built yet"), std::string::npos);
+  EXPECT_FALSE(run.ok());
+  EXPECT_NE(run.status().message().find("nyu_depth_v2_labeled.mat"), std::string::npos)
+      << run.status().message();
 }
 
 }  // namespace
