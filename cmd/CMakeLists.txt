@@ -13,3 +13,4 @@ endfunction()
 
 hs_executable(hs-cache hs_cache.cc)
 hs_executable(hs-import hs_import.cc)
+hs_executable(hs-extract hs_extract.cc)

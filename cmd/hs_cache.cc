@@ -61,6 +61,7 @@ int main(int argc, char** argv) {
       "  hs-cache stats                   map size, usage, entries",
       "hs-cache"};
   app.require_subcommand(1);
+  app.fallthrough();  // global flags may follow the subcommand
   hs::cmd::CommonFlags flags;
   hs::cmd::AddCommonFlags(app, &flags);
 

@@ -2,5 +2,9 @@ add_library(hs_pipeline STATIC
   experiment.cc
   cache_admin.cc
   dataset_stage.cc
+  frame_data.cc
+  class_map.cc
+  layout_stage.cc
+  gt_cuboids_stage.cc
 )
-target_link_libraries(hs_pipeline PUBLIC hs_io hs_store hs_core)
+target_link_libraries(hs_pipeline PUBLIC hs_io hs_geometry hs_store hs_core)

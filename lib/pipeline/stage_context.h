@@ -1,0 +1,23 @@
+// What every stage function gets: the store, the experiment, where it lives, how to run.
+#pragma once
+
+#include <string>
+
+#include "lib/store/artifact_store.h"
+#include "lib/store/stage_runner.h"
+#include "schemas/config.pb.h"
+
+namespace hs {
+
+struct StageContext {
+  ArtifactStore* store = nullptr;
+  const holiscene::ExperimentConfig* experiment = nullptr;
+  // Relative paths in the experiment are relative to this directory (the experiment file's).
+  std::string experiment_dir = ".";
+  RunnerOptions runner;
+};
+
+// `path` made absolute against the experiment's directory.
+std::string ResolveExperimentPath(const StageContext& context, const std::string& path);
+
+}  // namespace hs
