@@ -23,6 +23,7 @@ DEB_PACKAGES := \
   libopencv-dev \
   libeigen3-dev \
   libmatio-dev libhdf5-dev \
+  nlohmann-json3-dev \
   libgtest-dev libgmock-dev libbenchmark-dev \
   clang-format
 

@@ -6,5 +6,6 @@ add_library(hs_pipeline STATIC
   class_map.cc
   layout_stage.cc
   gt_cuboids_stage.cc
+  evaluate.cc
 )
-target_link_libraries(hs_pipeline PUBLIC hs_io hs_geometry hs_store hs_core)
+target_link_libraries(hs_pipeline PUBLIC hs_eval hs_io hs_geometry hs_store hs_core)

@@ -1,0 +1,225 @@
+#include "lib/pipeline/evaluate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <numbers>
+#include <optional>
+#include <set>
+#include <sstream>
+
+#include <Eigen/Dense>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "lib/core/proto_text.h"
+#include "lib/geometry/iou3d.h"
+#include "lib/pipeline/dataset_stage.h"
+#include "lib/pipeline/frame_data.h"
+#include "lib/pipeline/gt_cuboids_stage.h"
+#include "lib/pipeline/layout_stage.h"
+#include "schemas/synth.pb.h"
+
+namespace hs {
+namespace {
+
+double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  const double c = std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0);
+  return std::acos(c) * 180.0 / std::numbers::pi;
+}
+
+StatusOr<std::map<std::string, holiscene::SynthFrameTruth>> LoadSynthTruth(
+    const StageContext& context) {
+  std::map<std::string, holiscene::SynthFrameTruth> out;
+  const std::string& rel = context.experiment->eval().synth_truth();
+  if (rel.empty()) return out;
+  const std::string path = ResolveExperimentPath(context, rel);
+  std::string bytes;
+  HS_RETURN_IF_ERROR(ReadFileToString(path, &bytes));
+  holiscene::SynthTruth truth;
+  if (!truth.ParseFromString(bytes))
+    return Status::Corruption(fmt::format("{}: not a holiscene.SynthTruth", path));
+  for (const auto& f : truth.frames()) out[f.frame_id()] = f;
+  return out;
+}
+
+// camera_rotations_NYU.txt: 3x3 rotations separated by blank lines, by NYU index (1-based).
+StatusOr<std::vector<Eigen::Matrix3d>> LoadNyuRotations(const StageContext& context) {
+  std::vector<Eigen::Matrix3d> out;
+  const std::string& rel = context.experiment->eval().nyu_rotations();
+  if (rel.empty()) return out;
+  const std::string path = ResolveExperimentPath(context, rel);
+  std::string text;
+  HS_RETURN_IF_ERROR(ReadFileToString(path, &text));
+  std::istringstream in(text);
+  in.imbue(std::locale::classic());
+  std::vector<double> v;
+  double x;
+  while (in >> x) v.push_back(x);
+  if (v.size() % 9 != 0)
+    return Status::InvalidArgument(
+        fmt::format("{}: {} numbers, not a whole number of 3x3 rotations", path, v.size()));
+  for (size_t i = 0; i < v.size(); i += 9) {
+    Eigen::Matrix3d r;
+    for (int k = 0; k < 9; ++k) r(k / 3, k % 3) = v[i + k];
+    out.push_back(r);
+  }
+  return out;
+}
+
+// The NYU index of a frame: its id ("000012") or a folder name like "nyu0012".
+std::optional<int> NyuIndexOf(const holiscene::Frame& frame) {
+  for (const std::string& s : {frame.id(), frame.source_name()}) {
+    size_t start = s.find_first_of("0123456789");
+    if (start == std::string::npos) continue;
+    if (s.find_first_not_of("0123456789", start) != std::string::npos) continue;
+    const std::string prefix = s.substr(0, start);
+    if (prefix.empty() || prefix == "nyu") return std::stoi(s.substr(start));
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+StatusOr<LayoutEvaluation> EvaluateLayout(const StageContext& context) {
+  ArtifactStore& store = *context.store;
+  HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetStageKey(*context.experiment, context.experiment_dir));
+  HS_ASSIGN_OR_RETURN(StageKey layout_key, LayoutStageKey(context));
+  HS_RETURN_IF_ERROR(RequireComplete(store, layout_key));
+  HS_ASSIGN_OR_RETURN(auto synth, LoadSynthTruth(context));
+  HS_ASSIGN_OR_RETURN(auto nyu, LoadNyuRotations(context));
+  HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, layout_key));
+  LayoutEvaluation e;
+  std::vector<double> gravity, floor;
+  std::vector<std::pair<double, std::string>> by_error;
+  std::set<std::string> kinds;
+  for (const std::string& item : items) {
+    holiscene::RoomLayout layout;
+    HS_RETURN_IF_ERROR(store.Get(layout_key.ItemKey(item), &layout));
+    holiscene::Frame frame;
+    HS_RETURN_IF_ERROR(store.Get(dataset.ItemKey(item), &frame));
+    const Eigen::Vector3d up = ToMatrix(layout.room_from_camera()).row(2).transpose();
+    std::optional<Eigen::Vector3d> true_up;
+    std::optional<double> true_floor;
+    if (auto it = synth.find(item); it != synth.end()) {
+      true_up = ToMatrix(it->second.camera().room_from_camera()).row(2).transpose();
+      true_floor = it->second.floor_height() - it->second.camera().position().z();
+      kinds.insert("synth");
+    } else if (frame.room_from_camera_prior().m_size() == 9) {
+      true_up = ToMatrix(frame.room_from_camera_prior()).row(2).transpose();
+      kinds.insert("rtilt");
+    } else if (auto index = NyuIndexOf(frame); index && *index >= 1 &&
+                                               *index <= static_cast<int>(nyu.size())) {
+      // The rotation aligns the floor normal with its y axis: the normal is R^T e_y, signed to
+      // point up (against the camera's y, which points down).
+      Eigen::Vector3d n = nyu[*index - 1].row(1).transpose();
+      if (n.y() > 0) n = -n;
+      true_up = n;
+      kinds.insert("nyu-rotations");
+    }
+    if (!true_up) continue;
+    const double g = AngleDeg(up, *true_up);
+    gravity.push_back(g);
+    by_error.emplace_back(g, item);
+    if (true_floor) floor.push_back(std::abs(layout.floor_height() - *true_floor));
+  }
+  e.frames = static_cast<int>(gravity.size());
+  e.frames_with_floor = static_cast<int>(floor.size());
+  for (const std::string& k : kinds) e.truth += (e.truth.empty() ? "" : "+") + k;
+  e.gravity_error_deg = Summarize(gravity);
+  e.floor_error_m = Summarize(floor);
+  std::sort(by_error.rbegin(), by_error.rend());
+  for (size_t i = 0; i < by_error.size() && i < 5; ++i)
+    e.worst.push_back(fmt::format("{}: {:.2f} deg", by_error[i].second, by_error[i].first));
+  return e;
+}
+
+StatusOr<GtFitEvaluation> EvaluateGtFit(const StageContext& context) {
+  ArtifactStore& store = *context.store;
+  HS_ASSIGN_OR_RETURN(StageKey layout_key, LayoutStageKey(context));
+  HS_ASSIGN_OR_RETURN(StageKey gt_key, GtCuboidsStageKey(context));
+  HS_RETURN_IF_ERROR(RequireComplete(store, gt_key));
+  HS_ASSIGN_OR_RETURN(auto synth, LoadSynthTruth(context));
+  if (synth.empty())
+    return Status::InvalidArgument(
+        "eval.synth_truth: not set; gt-fit compares against hs-synth's truth.pb");
+  HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, gt_key));
+  GtFitEvaluation e;
+  std::vector<double> ious;
+  for (const std::string& item : items) {
+    auto it = synth.find(item);
+    if (it == synth.end()) continue;
+    const holiscene::SynthFrameTruth& truth = it->second;
+    holiscene::FrameTruth fitted;
+    HS_RETURN_IF_ERROR(store.Get(gt_key.ItemKey(item), &fitted));
+    holiscene::RoomLayout layout;
+    HS_RETURN_IF_ERROR(store.Get(layout_key.ItemKey(item), &layout));
+    // Our room frame -> the synthetic room frame, through the true camera pose.
+    const Eigen::Matrix3d synth_from_ours = ToMatrix(truth.camera().room_from_camera()) *
+                                            ToMatrix(layout.room_from_camera()).transpose();
+    const Eigen::Vector3d position(truth.camera().position().x(), truth.camera().position().y(),
+                                   truth.camera().position().z());
+    std::map<std::pair<int, int>, const holiscene::GroundTruthObject*> by_id;
+    for (const auto& o : fitted.objects()) {
+      if (o.ignored()) {
+        e.ignored++;
+        continue;
+      }
+      if (o.has_cuboid()) by_id[{o.label(), o.instance()}] = &o;
+    }
+    for (const auto& t : truth.objects()) {
+      auto found = by_id.find({t.label(), t.instance()});
+      if (found == by_id.end()) {
+        e.unmatched++;
+        continue;
+      }
+      const holiscene::Cuboid& c = found->second->cuboid();
+      Cuboid ours;
+      ours.centre = synth_from_ours * Eigen::Vector3d(c.centre().x(), c.centre().y(), c.centre().z()) +
+                    position;
+      ours.size = Eigen::Vector3d(c.size().x(), c.size().y(), c.size().z());
+      const Eigen::Vector3d heading =
+          synth_from_ours * Eigen::Vector3d(std::cos(c.yaw()), std::sin(c.yaw()), 0);
+      ours.yaw = std::atan2(heading.y(), heading.x());
+      Cuboid theirs;
+      theirs.centre = Eigen::Vector3d(t.cuboid().centre().x(), t.cuboid().centre().y(),
+                                      t.cuboid().centre().z());
+      theirs.size = Eigen::Vector3d(t.cuboid().size().x(), t.cuboid().size().y(),
+                                    t.cuboid().size().z());
+      theirs.yaw = t.cuboid().yaw();
+      ious.push_back(IoU3d(ours, theirs));
+    }
+  }
+  e.objects = static_cast<int>(ious.size());
+  e.iou = Summarize(ious);
+  return e;
+}
+
+namespace {
+nlohmann::json Summary(const SampleSummary& s) {
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+  return {{"median", num(s.median)}, {"p10", num(s.p10)}, {"p90", num(s.p90)},
+          {"mean", num(s.mean)},     {"max", num(s.max)}};
+}
+}  // namespace
+
+std::string ToJson(const LayoutEvaluation& e) {
+  nlohmann::json j = {{"frames", e.frames},
+                      {"frames_with_floor", e.frames_with_floor},
+                      {"truth", e.truth},
+                      {"gravity_error_deg", Summary(e.gravity_error_deg)},
+                      {"floor_error_m", Summary(e.floor_error_m)},
+                      {"worst", e.worst}};
+  return j.dump(2);
+}
+
+std::string ToJson(const GtFitEvaluation& e) {
+  nlohmann::json j = {{"objects", e.objects},
+                      {"ignored", e.ignored},
+                      {"unmatched", e.unmatched},
+                      {"iou", Summary(e.iou)}};
+  return j.dump(2);
+}
+
+}  // namespace hs
