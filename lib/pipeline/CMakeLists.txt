@@ -7,5 +7,6 @@ add_library(hs_pipeline STATIC
   layout_stage.cc
   gt_cuboids_stage.cc
   evaluate.cc
+  show.cc
 )
 target_link_libraries(hs_pipeline PUBLIC hs_eval hs_io hs_geometry hs_store hs_core)
