@@ -1,8 +1,10 @@
-add_executable(pipeline_test hs_cache_test.cc experiment_test.cc dataset_stage_test.cc)
+add_executable(pipeline_test hs_cache_test.cc experiment_test.cc dataset_stage_test.cc
+               stages_test.cc)
 target_link_libraries(pipeline_test PRIVATE hs_pipeline hs_test_util GTest::gtest_main)
 target_compile_definitions(pipeline_test PRIVATE
   HS_CACHE_BIN="$<TARGET_FILE:hs-cache>"
   HS_STAGE_CHILD_BIN="$<TARGET_FILE:hs_test_stage_child>"
-  HS_SHARED_DIR="${CMAKE_SOURCE_DIR}/../shared")
+  HS_SHARED_DIR="${CMAKE_SOURCE_DIR}/../shared"
+  HS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(pipeline_test hs-cache hs_test_stage_child)
 gtest_discover_tests(pipeline_test DISCOVERY_TIMEOUT 30)
