@@ -2,7 +2,7 @@
 find_path(CLI11_INCLUDE_DIR CLI/CLI.hpp REQUIRED)
 add_library(hs_cmd_common STATIC common.cc)
 target_include_directories(hs_cmd_common PUBLIC ${CLI11_INCLUDE_DIR})
-target_link_libraries(hs_cmd_common PUBLIC hs_core)
+target_link_libraries(hs_cmd_common PUBLIC hs_pipeline hs_core)
 
 # Tools that decode values by schema name link every schema, whole.
 function(hs_executable name source)

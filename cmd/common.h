@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include "lib/core/status.h"
+#include "lib/pipeline/stage_context.h"
 
 namespace hs::cmd {
 
@@ -24,5 +25,23 @@ int Report(const std::string& program, const Status& status);
 
 // Exit codes: 0 success, 1 failure of the work, 2 bad usage or config.
 int ExitCodeFor(const Status& status);
+
+// An experiment loaded and its store opened, ready for a stage or an evaluation.
+struct ExperimentSession {
+  holiscene::ExperimentConfig experiment;
+  std::unique_ptr<ArtifactStore> store;
+  StageContext context;  // points into this session: keep the session alive while using it
+};
+
+// Loads `experiment_path`, opens the store (--cache, --map-size over the experiment's store
+// section; `create` = false for read-only tools, which then fail on a missing store) and fills
+// the context (experiment directory, runner options; `threads` >= 0 overrides runtime.threads).
+StatusOr<std::unique_ptr<ExperimentSession>> OpenExperiment(const CLI::App& app,
+                                                            const CommonFlags& flags,
+                                                            const std::string& experiment_path,
+                                                            bool create, int threads = -1);
+
+// "layout/<key>: 120 frames computed, 0 already there, 3.10 s" or "...: cache hit (120 frames)".
+void PrintStageSummary(const StageRunSummary& summary, const char* unit = "frames");
 
 }  // namespace hs::cmd

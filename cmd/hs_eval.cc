@@ -1,11 +1,9 @@
 // hs-eval: measurements of an experiment's stored results, as JSON (--json) or a short text.
 #include <cstdio>
-#include <filesystem>
 
 #include "cmd/common.h"
 #include "lib/core/logging.h"
 #include "lib/pipeline/evaluate.h"
-#include "lib/pipeline/experiment.h"
 
 int main(int argc, char** argv) {
   constexpr char kProgram[] = "hs-eval";
@@ -31,17 +29,9 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   hs::InitLogging(flags.verbosity);
 
-  auto experiment = hs::LoadExperiment(experiment_path);
-  if (!experiment.ok()) return hs::cmd::Report(kProgram, experiment.status());
-  hs::EnvironmentOptions options = hs::StoreOptionsFrom(*experiment);
-  options.create = false;
-  auto store = hs::ArtifactStore::Open(hs::ResolveCacheDir(flags.cache), options);
-  if (!store.ok()) return hs::cmd::Report(kProgram, store.status());
-  hs::StageContext context;
-  context.store = store->get();
-  context.experiment = &*experiment;
-  const std::string dir = std::filesystem::path(experiment_path).parent_path().string();
-  context.experiment_dir = dir.empty() ? "." : dir;
+  auto session = hs::cmd::OpenExperiment(app, flags, experiment_path, /*create=*/false);
+  if (!session.ok()) return hs::cmd::Report(kProgram, session.status());
+  const hs::StageContext& context = (*session)->context;
 
   if (*layout) {
     auto e = hs::EvaluateLayout(context);

@@ -1,11 +1,9 @@
 // hs-extract: the per-frame feature stages of an experiment, one subcommand each.
 #include <cstdio>
-#include <filesystem>
 #include <functional>
 
 #include "cmd/common.h"
 #include "lib/core/logging.h"
-#include "lib/pipeline/experiment.h"
 #include "lib/pipeline/gt_cuboids_stage.h"
 #include "lib/pipeline/layout_stage.h"
 
@@ -32,33 +30,13 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   hs::InitLogging(flags.verbosity);
 
-  auto experiment = hs::LoadExperiment(experiment_path);
-  if (!experiment.ok()) return hs::cmd::Report(kProgram, experiment.status());
-  hs::EnvironmentOptions store_options = hs::StoreOptionsFrom(*experiment);
-  if (app.count("--map-size") > 0)
-    store_options.map_size = static_cast<uint64_t>(flags.map_size_gib * 1073741824.0);
-  auto store = hs::ArtifactStore::Open(hs::ResolveCacheDir(flags.cache), store_options);
-  if (!store.ok()) return hs::cmd::Report(kProgram, store.status());
-
-  hs::StageContext context;
-  context.store = store->get();
-  context.experiment = &*experiment;
-  const std::string dir = std::filesystem::path(experiment_path).parent_path().string();
-  context.experiment_dir = dir.empty() ? "." : dir;
-  context.runner = hs::RunnerOptionsFrom(*experiment);
-  if (threads >= 0) context.runner.threads = threads;
-
+  auto session = hs::cmd::OpenExperiment(app, flags, experiment_path, /*create=*/true, threads);
+  if (!session.ok()) return hs::cmd::Report(kProgram, session.status());
   std::function<hs::StatusOr<hs::StageRunSummary>(const hs::StageContext&)> run;
   if (*layout) run = hs::RunLayoutStage;
   if (*gt) run = hs::RunGtCuboidsStage;
-  auto summary = run(context);
+  auto summary = run((*session)->context);
   if (!summary.ok()) return hs::cmd::Report(kProgram, summary.status());
-  if (summary->cache_hit)
-    std::printf("%s: cache hit (%lld frames)\n", summary->key.ToString().c_str(),
-                static_cast<long long>(summary->skipped));
-  else
-    std::printf("%s: %lld frames computed, %lld already there, %.2f s\n",
-                summary->key.ToString().c_str(), static_cast<long long>(summary->computed),
-                static_cast<long long>(summary->skipped), summary->seconds);
+  hs::cmd::PrintStageSummary(*summary);
   return 0;
 }

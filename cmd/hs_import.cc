@@ -1,11 +1,9 @@
 // hs-import: the dataset stage. Reads the frames an experiment names into the store.
 #include <cstdio>
-#include <filesystem>
 
 #include "cmd/common.h"
 #include "lib/core/logging.h"
 #include "lib/pipeline/dataset_stage.h"
-#include "lib/pipeline/experiment.h"
 
 int main(int argc, char** argv) {
   constexpr char kProgram[] = "hs-import";
@@ -26,24 +24,11 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   hs::InitLogging(flags.verbosity);
 
-  auto experiment = hs::LoadExperiment(experiment_path);
-  if (!experiment.ok()) return hs::cmd::Report(kProgram, experiment.status());
-  hs::RunnerOptions runner = hs::RunnerOptionsFrom(*experiment);
-  if (threads >= 0) runner.threads = threads;
-  hs::EnvironmentOptions store_options = hs::StoreOptionsFrom(*experiment);
-  if (app.count("--map-size") > 0)
-    store_options.map_size = static_cast<uint64_t>(flags.map_size_gib * 1073741824.0);
-  auto store = hs::ArtifactStore::Open(hs::ResolveCacheDir(flags.cache), store_options);
-  if (!store.ok()) return hs::cmd::Report(kProgram, store.status());
-  const std::string dir = std::filesystem::path(experiment_path).parent_path().string();
-  auto summary = hs::RunDatasetStage(**store, *experiment, dir.empty() ? "." : dir, runner);
+  auto session = hs::cmd::OpenExperiment(app, flags, experiment_path, /*create=*/true, threads);
+  if (!session.ok()) return hs::cmd::Report(kProgram, session.status());
+  const hs::StageContext& c = (*session)->context;
+  auto summary = hs::RunDatasetStage(*c.store, *c.experiment, c.experiment_dir, c.runner);
   if (!summary.ok()) return hs::cmd::Report(kProgram, summary.status());
-  if (summary->cache_hit)
-    std::printf("%s: cache hit (%lld frames)\n", summary->key.ToString().c_str(),
-                static_cast<long long>(summary->skipped));
-  else
-    std::printf("%s: %lld frames imported, %lld already there, %.2f s\n",
-                summary->key.ToString().c_str(), static_cast<long long>(summary->computed),
-                static_cast<long long>(summary->skipped), summary->seconds);
+  hs::cmd::PrintStageSummary(*summary);
   return 0;
 }

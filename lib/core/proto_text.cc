@@ -98,12 +98,14 @@ Status CheckRanges(const pb::Message& m, const pb::TextFormat::ParseInfoTree* tr
       const double lo = has_min ? opts.GetExtension(holiscene::min_value) : -INFINITY;
       const double hi = has_max ? opts.GetExtension(holiscene::max_value) : INFINITY;
       if (std::isnan(v) || v < lo || v > hi) {
-        pb::TextFormat::ParseLocation loc;
-        if (tree) loc = tree->GetLocation(f, f->is_repeated() ? i : -1);
+        std::string where(source);
+        if (tree) {
+          const pb::TextFormat::ParseLocation loc = tree->GetLocation(f, f->is_repeated() ? i : -1);
+          where = fmt::format("{}:{}:{}", source, loc.line + 1, loc.column + 1);
+        }
         return Status::InvalidArgument(fmt::format(
-            "{}:{}:{}: field '{}' = {} is out of range [{}, {}]", source, loc.line + 1,
-            loc.column + 1, field_path, FormatDoubleRoundTrip(v), FormatDoubleRoundTrip(lo),
-            FormatDoubleRoundTrip(hi)));
+            "{}: field '{}' = {} is out of range [{}, {}]", where, field_path,
+            FormatDoubleRoundTrip(v), FormatDoubleRoundTrip(lo), FormatDoubleRoundTrip(hi)));
       }
     }
   }
@@ -271,6 +273,10 @@ Status MergeTextProtoFile(const std::string& path, pb::Message* message) {
   std::string text;
   HS_RETURN_IF_ERROR(ReadFileToString(path, &text));
   return MergeTextProto(text, path, message);
+}
+
+Status CheckFieldRanges(const pb::Message& message, std::string_view source) {
+  return CheckRanges(message, nullptr, source, "");
 }
 
 std::string CanonicalText(const pb::Message& message) {

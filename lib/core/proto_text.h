@@ -29,6 +29,10 @@ Status MergeTextProto(std::string_view text, std::string_view source,
                       google::protobuf::Message* message);
 Status MergeTextProtoFile(const std::string& path, google::protobuf::Message* message);
 
+// Checks a message built in code against its schema's (min_value)/(max_value), as loading does;
+// errors name `source` and the field path ("synth config: field 'kinect.baseline_m' = ...").
+Status CheckFieldRanges(const google::protobuf::Message& message, std::string_view source);
+
 // The text a stage key hashes; see the file comment.
 std::string CanonicalText(const google::protobuf::Message& message);
 

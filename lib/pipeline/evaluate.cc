@@ -197,15 +197,15 @@ StatusOr<GtFitEvaluation> EvaluateGtFit(const StageContext& context) {
 }
 
 namespace {
-nlohmann::json Summary(const SampleSummary& s) {
-  auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+nlohmann::ordered_json Summary(const SampleSummary& s) {
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr); };
   return {{"median", num(s.median)}, {"p10", num(s.p10)}, {"p90", num(s.p90)},
           {"mean", num(s.mean)},     {"max", num(s.max)}};
 }
 }  // namespace
 
 std::string ToJson(const LayoutEvaluation& e) {
-  nlohmann::json j = {{"frames", e.frames},
+  nlohmann::ordered_json j = {{"frames", e.frames},
                       {"frames_with_floor", e.frames_with_floor},
                       {"truth", e.truth},
                       {"gravity_error_deg", Summary(e.gravity_error_deg)},
@@ -215,7 +215,7 @@ std::string ToJson(const LayoutEvaluation& e) {
 }
 
 std::string ToJson(const GtFitEvaluation& e) {
-  nlohmann::json j = {{"objects", e.objects},
+  nlohmann::ordered_json j = {{"objects", e.objects},
                       {"ignored", e.ignored},
                       {"unmatched", e.unmatched},
                       {"iou", Summary(e.iou)}};
