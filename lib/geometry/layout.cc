@@ -35,10 +35,10 @@ Status OutOfRange(const char* field, const char* range) {
 // The points the estimator works on: the sampled points inside the depth range, with their
 // inlier distances and fit weights from the noise model precomputed.
 struct Scene {
-  std::vector<Eigen::Vector3d> points;   // with a normal
-  std::vector<Eigen::Vector3d> normals;  // unit, towards the camera
-  std::vector<double> weight;            // 1 / sigma(z)^2
-  std::vector<double> tol;               // inlier distance, metres
+  std::vector<Eigen::Vector3d> points;      // with a normal
+  std::vector<Eigen::Vector3d> normals;     // unit, towards the camera
+  std::vector<double> weight;               // 1 / sigma(z)^2
+  std::vector<double> tol;                  // inlier distance, metres
   std::vector<Eigen::Vector3d> all_points;  // every sample, normal or not
   std::vector<double> all_tol;
 };
@@ -244,19 +244,21 @@ std::vector<Orientation> FindOrientations(const Scene& s, const LayoutOptions& o
 
 struct FloorPeak {
   double height = 0.0;
-  int64_t support = 0;
+  int64_t support = 0;  // voters within the peak's +-2-bin window
 };
 
-// The lowest peak with at least min_support voters of the height histogram of upward-facing
-// points. Upward-facing (normal towards the camera, along up) leaves the ceiling out.
-std::optional<FloorPeak> FindFloorPeak(const Scene& s, const Eigen::Vector3d& up,
-                                       const LayoutOptions& o, int64_t min_support) {
+// The peaks, by increasing height, of the height histogram of upward-facing points with at least
+// min_support voters in their +-2-bin window, each separated from the next by a descent.
+// Upward-facing (normal towards the camera, along up) leaves the ceiling out.
+std::vector<FloorPeak> HeightPeaks(const Scene& s, const Eigen::Vector3d& up,
+                                   const LayoutOptions& o, int64_t min_support) {
   const double cos_h = std::cos(o.horizontal_tol_deg * kDeg);
   std::vector<double> heights;
   for (size_t i = 0; i < s.points.size(); ++i) {
     if (s.normals[i].dot(up) >= cos_h) heights.push_back(s.points[i].dot(up));
   }
-  if (static_cast<int64_t>(heights.size()) < min_support) return std::nullopt;
+  std::vector<FloorPeak> peaks;
+  if (heights.empty() || static_cast<int64_t>(heights.size()) < min_support) return peaks;
   const auto [lo_it, hi_it] = std::minmax_element(heights.begin(), heights.end());
   const double lo = *lo_it;
   const double bin = o.height_bin_m;
@@ -272,23 +274,40 @@ std::optional<FloorPeak> FindFloorPeak(const Scene& s, const Eigen::Vector3d& up
       window[static_cast<size_t>(b)] += hist[static_cast<size_t>(j)];
     }
   }
+  auto at = [&window](int b) { return window[static_cast<size_t>(b)]; };
   int b = 0;
-  while (b < nb && window[static_cast<size_t>(b)] < min_support) ++b;
-  if (b == nb) return std::nullopt;
-  while (b + 1 < nb && window[static_cast<size_t>(b + 1)] > window[static_cast<size_t>(b)]) ++b;
-  const double centre = lo + (b + 0.5) * bin;
-  double sum = 0.0;
-  int64_t count = 0;
-  for (const double h : heights) {
-    if (std::abs(h - centre) <= (kHalf + 0.5) * bin) {
-      sum += h;
-      ++count;
+  while (b < nb) {
+    if (at(b) < min_support) {
+      ++b;
+      continue;
     }
+    while (b + 1 < nb && at(b + 1) > at(b)) ++b;  // climb to the local maximum
+    int end = b;  // a surface within one bin gives a flat top 2 * kHalf + 1 bins wide
+    while (end + 1 < nb && at(end + 1) == at(b)) ++end;
+    // The voters' mean height in the window, not the bin centre: windows are 5 bins wide, the
+    // inlier distance of a near surface is 1.5 bins.
+    const double centre = lo + (0.5 * (b + end) + 0.5) * bin;
+    double sum = 0.0;
+    int64_t count = 0;
+    for (const double h : heights) {
+      if (std::abs(h - centre) <= (kHalf + 0.5) * bin) {
+        sum += h;
+        ++count;
+      }
+    }
+    peaks.push_back({count > 0 ? sum / static_cast<double>(count) : centre, at(b)});
+    b = end + 1;
+    while (b < nb && at(b) <= at(b - 1)) ++b;  // down its far side
   }
-  FloorPeak peak;
-  peak.height = count > 0 ? sum / static_cast<double>(count) : centre;
-  peak.support = window[static_cast<size_t>(b)];
-  return peak;
+  return peaks;
+}
+
+// The lowest horizontal plane with at least min_support voters.
+std::optional<FloorPeak> FindFloorPeak(const Scene& s, const Eigen::Vector3d& up,
+                                       const LayoutOptions& o, int64_t min_support) {
+  const std::vector<FloorPeak> peaks = HeightPeaks(s, up, o, min_support);
+  if (peaks.empty()) return std::nullopt;
+  return peaks.front();
 }
 
 std::vector<int> FloorInliers(const Scene& s, const Eigen::Vector3d& up, double height,
@@ -312,6 +331,50 @@ double WeightedMeanHeight(const Scene& s, const std::vector<int>& idx, const Eig
     wsum += s.weight[i];
   }
   return wsum > 0.0 ? sum / wsum : fallback;
+}
+
+struct HorizontalPlane {
+  double height = 0.0;
+  std::vector<int> inliers;
+};
+
+// The plane at a histogram peak: inliers around the peak's height, then once more around their
+// own 1 / sigma^2-weighted mean, which the near (precise) points dominate.
+std::optional<HorizontalPlane> HorizontalPlaneAt(const Scene& s, const Eigen::Vector3d& up,
+                                                 double peak_height, const LayoutOptions& o) {
+  HorizontalPlane plane;
+  plane.height = peak_height;
+  for (int round = 0; round < 2; ++round) {
+    plane.inliers = FloorInliers(s, up, plane.height, o);
+    if (plane.inliers.size() < 3) return std::nullopt;
+    plane.height = WeightedMeanHeight(s, plane.inliers, up, plane.height);
+  }
+  return plane;
+}
+
+// The floor: the lowest large horizontal plane (support >= floor_min), unless it has too many
+// points below it, as a table top has its own legs, the objects' sides and the floor below; then
+// the lowest smaller plane (support >= min_floor_points) under it that passes. nullopt when none
+// does: the floor is hidden.
+std::optional<HorizontalPlane> FindFloor(const Scene& s, const Eigen::Vector3d& up,
+                                         const LayoutOptions& o, int64_t floor_min) {
+  const std::vector<FloorPeak> peaks = HeightPeaks(s, up, o, o.min_floor_points);
+  size_t large = 0;
+  while (large < peaks.size() && peaks[large].support < floor_min) ++large;
+  if (large == peaks.size()) return std::nullopt;
+  for (size_t k = 0; k <= large; ++k) {
+    std::optional<HorizontalPlane> plane = HorizontalPlaneAt(s, up, peaks[k].height, o);
+    if (!plane || static_cast<int64_t>(plane->inliers.size()) < o.min_floor_points) continue;
+    int64_t below = 0;
+    for (size_t i = 0; i < s.all_points.size(); ++i) {
+      if (s.all_points[i].dot(up) < plane->height - s.all_tol[i]) ++below;
+    }
+    if (static_cast<double>(below) <=
+        o.max_below_floor_ratio * static_cast<double>(plane->inliers.size())) {
+      return plane;
+    }
+  }
+  return std::nullopt;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -441,7 +504,7 @@ class WallDetector {
       if (static_cast<int64_t>(members.size()) < min_support || !(rho >= o_.min_wall_distance_m)) {
         continue;
       }
-      if (CountBehind(theta, rho) >
+      if (static_cast<double>(CountBehind(theta, rho)) >
           o_.max_behind_ratio * static_cast<double>(members.size())) {
         continue;
       }
@@ -464,7 +527,7 @@ class WallDetector {
 
  private:
   struct Voter {
-    int index = 0;         // into the scene's points
+    int index = 0;          // into the scene's points
     double x1 = 0, x2 = 0;  // horizontal position
     double h1 = 0, h2 = 0;  // unit horizontal normal
     int theta_bin = 0;
@@ -525,10 +588,14 @@ class WallDetector {
 // times (up . wall normal)^2. A wall's stiffness is its scatter along up: tilting up by e towards
 // the wall's normal forces the wall's plane, constrained vertical, to tilt by e, which costs its
 // points e^2 times that scatter. All in units of sigma, so floor and walls weigh by evidence.
+// Walls whose own plane is more than `max_tilt_deg` off vertical are left out: a slanted surface
+// (a leaning board, a roof window) must not pull up off the floor's normal.
 Eigen::Vector3d JointUp(const Scatter& floor, const std::vector<RawWall>& walls,
-                        const Eigen::Vector3d& up) {
+                        const Eigen::Vector3d& up, double max_tilt_deg) {
+  const double sin_tilt = std::sin(max_tilt_deg * kDeg);
   Eigen::Matrix3d m = floor.scatter;
   for (const RawWall& w : walls) {
+    if (std::abs(w.normal3.dot(up)) > sin_tilt) continue;
     const double stiffness = up.dot(w.scatter.scatter * up);
     m.noalias() += stiffness * w.normal3 * w.normal3.transpose();
   }
@@ -537,22 +604,22 @@ Eigen::Vector3d JointUp(const Scatter& floor, const std::vector<RawWall>& walls,
   return next;
 }
 
+// An up found in the depth, and the inlier count of the horizontal plane it rests on.
 struct DepthUp {
   Eigen::Vector3d up;
-  double floor_height = 0.0;
-  int64_t floor_inliers = 0;
+  int64_t plane_inliers = 0;
 };
 
-// Floor height and inliers at `up`, if it has a floor.
+// The lowest large horizontal plane at `up` (the floor, or a table top hiding it: either
+// constrains up) and its inliers.
 std::optional<DepthUp> FloorAt(const Scene& s, const Eigen::Vector3d& up, const LayoutOptions& o,
                                int64_t floor_min, std::vector<int>* inliers_out) {
   const std::optional<FloorPeak> peak = FindFloorPeak(s, up, o, floor_min);
   if (!peak) return std::nullopt;
-  std::vector<int> inliers = FloorInliers(s, up, peak->height, o);
-  if (inliers.size() < 3) return std::nullopt;
-  DepthUp out{up, WeightedMeanHeight(s, inliers, up, peak->height),
-              static_cast<int64_t>(inliers.size())};
-  if (inliers_out != nullptr) *inliers_out = std::move(inliers);
+  std::optional<HorizontalPlane> plane = HorizontalPlaneAt(s, up, peak->height, o);
+  if (!plane) return std::nullopt;
+  DepthUp out{up, static_cast<int64_t>(plane->inliers.size())};
+  if (inliers_out != nullptr) *inliers_out = std::move(plane->inliers);
   return out;
 }
 
@@ -573,7 +640,7 @@ std::optional<DepthUp> RefineUp(const Scene& s, const Eigen::Vector3d& mode_up,
     std::optional<DepthUp> at = FloorAt(s, up, o, floor_min, &inliers);
     if (!at) break;
     out = at;
-    const Eigen::Vector3d next = JointUp(ScatterOf(s, inliers), walls, up);
+    const Eigen::Vector3d next = JointUp(ScatterOf(s, inliers), walls, up, o.manhattan_tol_deg);
     const bool converged = AngleDeg(next, up) < 0.001;
     up = next;
     if (converged || it + 1 == o.refine_iterations) {
@@ -662,6 +729,9 @@ Status LayoutOptions::Check() const {
   if (!(min_wall_distance_m >= 0.0 && std::isfinite(min_wall_distance_m))) {
     return OutOfRange("min_wall_distance_m", ">= 0");
   }
+  if (!(max_below_floor_ratio >= 0.0 && std::isfinite(max_below_floor_ratio))) {
+    return OutOfRange("max_below_floor_ratio", ">= 0");
+  }
   if (!(max_behind_ratio >= 0.0 && std::isfinite(max_behind_ratio))) {
     return OutOfRange("max_behind_ratio", ">= 0");
   }
@@ -671,9 +741,9 @@ Status LayoutOptions::Check() const {
   return Status::OK();
 }
 
-StatusOr<RoomLayout> EstimateLayout(const DepthImage& depth, const Intrinsics& intrinsics,
-                                    const LayoutOptions& options,
-                                    const std::optional<Eigen::Vector3d>& gravity_prior_up_in_camera) {
+StatusOr<RoomLayout> EstimateLayout(
+    const DepthImage& depth, const Intrinsics& intrinsics, const LayoutOptions& options,
+    const std::optional<Eigen::Vector3d>& gravity_prior_up_in_camera) {
   const LayoutOptions& o = options;
   HS_RETURN_IF_ERROR(o.Check());
   std::optional<Eigen::Vector3d> prior;
@@ -773,7 +843,7 @@ StatusOr<RoomLayout> EstimateLayout(const DepthImage& depth, const Intrinsics& i
 
   Eigen::Vector3d up;
   if (depth_up) {
-    const double floor_fraction = static_cast<double>(depth_up->floor_inliers) / n_d;
+    const double floor_fraction = static_cast<double>(depth_up->plane_inliers) / n_d;
     if (prior) layout.prior_angle_deg = AngleDeg(*prior, depth_up->up);
     const bool disagrees = prior && layout.prior_angle_deg > o.prior_trust_deg;
     if (disagrees && floor_fraction < o.min_override_floor_fraction) {
@@ -795,15 +865,10 @@ StatusOr<RoomLayout> EstimateLayout(const DepthImage& depth, const Intrinsics& i
 
   // Floor at the final up.
   int64_t floor_inliers = 0;
-  if (layout.gravity_source == GravitySource::kDepth) {
+  if (const std::optional<HorizontalPlane> floor = FindFloor(s, up, o, floor_min)) {
     layout.floor_found = true;
-    layout.floor_height = depth_up->floor_height;
-    floor_inliers = depth_up->floor_inliers;
-  } else if (const std::optional<FloorPeak> peak = FindFloorPeak(s, up, o, floor_min)) {
-    const std::vector<int> inliers = FloorInliers(s, up, peak->height, o);
-    layout.floor_found = true;
-    layout.floor_height = WeightedMeanHeight(s, inliers, up, peak->height);
-    floor_inliers = static_cast<int64_t>(inliers.size());
+    layout.floor_height = floor->height;
+    floor_inliers = static_cast<int64_t>(floor->inliers.size());
   } else {
     std::vector<double> heights;
     heights.reserve(s.all_points.size());

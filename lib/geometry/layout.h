@@ -1,5 +1,5 @@
 // Room layout from one depth image: gravity (the up direction), the floor and the walls, by Hough
-// voting over plane parameters as in Lin, Fidler & Urtasun (ICCV 2013), section 3.
+// voting over plane parameters as in Lin, Fidler & Urtasun (ICCV 2013).
 //
 // Method, in the camera frame (see point_cloud.h for the camera conventions):
 //  1. Sample the depth image on a stride grid and fit a normal to each sample (windowed PCA).
@@ -8,21 +8,26 @@
 //  3. Up candidates are the orientations within `up_search_cone_deg` of the reference (the prior
 //     when given, else the camera's -y axis, i.e. an upright camera). A candidate is scored by its
 //     upward-facing support plus the support of the orientations orthogonal to it (Manhattan);
-//     it must have a floor (step 5). Among candidates scoring close to the best, the one nearest
-//     the reference wins, so the prior picks and breaks ties.
+//     it must have a large upward-facing horizontal plane (a peak of step 5's histogram with
+//     min_floor_fraction of the points). Among candidates scoring close to the best, the one
+//     nearest the reference wins, so the prior picks and breaks ties.
 //  4. The winner is refined by a joint least-squares fit: the floor inliers' plane plus the
-//     orthogonality of the detected walls' planes, each weighted by its own point scatter (the
-//     stiffness its points give the fit) and every point by 1 / sigma(z)^2.
+//     orthogonality of the detected walls' planes (those within manhattan_tol_deg of vertical),
+//     each weighted by its own point scatter (the stiffness its points give the fit) and every
+//     point by 1 / sigma(z)^2.
 //  5. The floor is the LOWEST peak with enough support of a 1-D histogram of the heights along up
 //     of upward-facing points; lone points below the floor (multipath, flying pixels) do not count.
+//     A plane with many points seen below it is a table top hiding the floor: a lower, smaller
+//     peak is tried, and failing that the floor is reported hidden (floor_found = false). A
+//     table top still fixes up, being horizontal.
 //  6. Walls are peaks of a 2-D Hough accumulator over (angle, offset) of the vertical planes,
 //     voted by points whose normals are horizontal; a peak with many points seen BEHIND its
 //     plane is an object face, not a wall. Walls near the dominant wall's Manhattan lattice are
 //     snapped onto it.
 //  The prior is not trusted blindly: when the depth's up disagrees with it by more than
 //  `prior_trust_deg`, the depth wins only if its floor holds at least
-//  `min_override_floor_fraction` of the points. With no floor in view the prior is used as is;
-//  with neither, the camera's -y axis.
+//  `min_override_floor_fraction` of the points. With no large horizontal plane in view the prior
+//  is used as is; with neither, the camera's -y axis.
 //
 // The ROOM frame is gravity-aligned: +z up, origin at the camera centre, so the floor is the
 // plane z = floor_height < 0. Its yaw puts the dominant wall's direction along the room's x axis
@@ -85,14 +90,15 @@ struct LayoutOptions {
   // Candidates scoring at least this fraction of the best score are ties, settled by the
   // smallest angle to the reference. Unitless, in (0, 1]. Default 0.6.
   double tie_score_fraction = 0.6;
-  // Joint refinement rounds (floor + walls fit, then re-gather inliers). Count, >= 0. Default 3.
+  // Joint refinement rounds (floor + walls fit, then re-gather inliers); 0 keeps the orientation
+  // mode as found. Count, >= 0. Default 3.
   int refine_iterations = 3;
 
   // Beyond this angle between the prior and the depth's up, the depth must show a large floor
   // to override the prior. Degrees, >= 0. Default 12.
   double prior_trust_deg = 12.0;
-  // "Large floor": fraction of the points with normals that are floor inliers. Unitless, in
-  // [0, 1]. Default 0.05.
+  // "Large floor": fraction of the points with normals that are inliers of the lowest large
+  // horizontal plane the depth's up was fitted to. Unitless, in [0, 1]. Default 0.03.
   double min_override_floor_fraction = 0.03;
 
   // Normals within this of up are horizontal surfaces (the floor histogram's voters).
@@ -101,9 +107,13 @@ struct LayoutOptions {
   // Floor height histogram bin. Metres, > 0. Default 0.02.
   double height_bin_m = 0.02;
   // The floor peak needs max(min_floor_points, min_floor_fraction * points with normals)
-  // voters within +-2 bins. Count, >= 1, and unitless, in [0, 1). Defaults 50 and 0.02.
+  // voters within +-2 bins. Count, >= 1, and unitless, in [0, 1). Defaults 50 and 0.01.
   int min_floor_points = 50;
   double min_floor_fraction = 0.01;
+  // A horizontal plane with more than this many points below it (beyond their inlier distance)
+  // per inlier is a table top, not the floor; lower planes of at least min_floor_points voters
+  // are then tried, and with none the floor is reported hidden. Unitless, >= 0. Default 0.25.
+  double max_below_floor_ratio = 0.25;
 
   // Normals within this of horizontal vote for walls. Degrees, in (0, 90). Default 20.
   double vertical_tol_deg = 20.0;
@@ -157,7 +167,8 @@ struct RoomLayout {
   // is the origin of both). Its last row is the up direction in the camera frame.
   Eigen::Matrix3d room_from_camera = Eigen::Matrix3d::Identity();
   // The floor is the room-frame plane z = floor_height. Metres, < 0 for a camera above the floor.
-  // When floor_found is false, a lower bound: the 1st percentile of the points' heights.
+  // When floor_found is false, an upper bound (the floor is at or below it): the 1st percentile
+  // of the points' heights.
   double floor_height = 0.0;
   bool floor_found = false;
   // By decreasing inlier count; walls[0] is the dominant wall.
@@ -175,9 +186,9 @@ struct RoomLayout {
   double floor_inlier_fraction = 0.0;  // floor inliers / points with normals
   double wall_inlier_fraction = 0.0;   // all walls' inliers / points with normals
 
-  int64_t num_valid_pixels = 0;    // valid depth in the full image
-  int64_t num_points = 0;          // sampled points in the depth range
-  int64_t num_normals = 0;         // of which with a normal
+  int64_t num_valid_pixels = 0;  // valid depth in the full image
+  int64_t num_points = 0;        // sampled points in the depth range
+  int64_t num_normals = 0;       // of which with a normal
 
   // The up direction (room +z) in the camera frame.
   Eigen::Vector3d UpInCamera() const { return room_from_camera.row(2).transpose(); }
@@ -188,8 +199,8 @@ struct RoomLayout {
 // a dataset's Rtilt. Errors: InvalidArgument for an invalid image, intrinsics, options or prior
 // (non-finite or zero); FailedPrecondition when fewer than min_floor_points samples get a normal
 // (nothing valid, or nothing planar, in view).
-StatusOr<RoomLayout> EstimateLayout(const DepthImage& depth, const Intrinsics& intrinsics,
-                                    const LayoutOptions& options,
-                                    const std::optional<Eigen::Vector3d>& gravity_prior_up_in_camera);
+StatusOr<RoomLayout> EstimateLayout(
+    const DepthImage& depth, const Intrinsics& intrinsics, const LayoutOptions& options,
+    const std::optional<Eigen::Vector3d>& gravity_prior_up_in_camera);
 
 }  // namespace hs

@@ -172,10 +172,9 @@ StatusOr<OrientedPointCloud> ComputeOrientedPoints(const DepthImage& depth,
       out.all.points.push_back(pc);
       out.all.pixels.emplace_back(u, v);
 
-      const double radius_px =
-          std::clamp(options.window_radius_m * intrinsics.fx * zc,
-                     static_cast<double>(options.min_window_radius_px),
-                     static_cast<double>(options.max_window_radius_px));
+      const double radius_px = std::clamp(options.window_radius_m * intrinsics.fx * zc,
+                                          static_cast<double>(options.min_window_radius_px),
+                                          static_cast<double>(options.max_window_radius_px));
       const int step = std::max(1, static_cast<int>(std::lround(radius_px / half)));
 
       // Scatter about the centre point (not the mean) accumulated in one pass; the mean is

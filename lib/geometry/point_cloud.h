@@ -26,7 +26,7 @@ struct Intrinsics {
   double fy = 0.0;  // focal length along v, pixels, > 0
   double cx = 0.0;  // principal point, pixels, 0-based
   double cy = 0.0;
-  int width = 0;    // image size the intrinsics are for, pixels, > 0
+  int width = 0;  // image size the intrinsics are for, pixels, > 0
   int height = 0;
 };
 
@@ -82,7 +82,7 @@ struct NormalOptions {
   int min_window_radius_px = 2;
   int max_window_radius_px = 40;
   // The window is sampled on a (2 h + 1) x (2 h + 1) lattice, h = window_half_samples, whatever
-  // its radius: constant cost per normal. Count, >= 1. Default 3 (49 samples).
+  // its radius: constant cost per normal. Count, in [1, 16]. Default 3 (49 samples).
   int window_half_samples = 3;
 
   // Depth discontinuities: the lattice is grown from the centre, a sample joining when its depth
@@ -111,8 +111,8 @@ struct OrientedPointCloud {
   std::vector<Eigen::Vector3d> points;   // camera frame, metres
   std::vector<Eigen::Vector3d> normals;  // unit, oriented towards the camera (n . p < 0)
   std::vector<Eigen::Vector2i> pixels;   // (u, v)
-  // Every sampled pixel with a valid depth, normal or not (the layout estimator uses points
-  // without normals as plane inliers and as "seen behind a wall" evidence).
+  // Every sampled pixel with a valid depth, normal or not (the layout estimator counts these as
+  // the points seen behind a wall or below a floor).
   PointCloud all;
   int64_t num_valid_pixels = 0;  // valid depth samples in the full image
 };

@@ -85,10 +85,12 @@ Eigen::Matrix3d WorldFromCamera(const Camera& c) {
   // A level camera looking along +y: camera x = world x, camera y (down) = -z, camera z = +y.
   Eigen::Matrix3d level;
   level << 1, 0, 0, 0, 0, 1, 0, -1, 0;
-  const Eigen::Matrix3d yaw = Eigen::AngleAxisd(c.yaw_deg * kDeg, Eigen::Vector3d::UnitZ()).matrix();
+  const Eigen::Matrix3d yaw =
+      Eigen::AngleAxisd(c.yaw_deg * kDeg, Eigen::Vector3d::UnitZ()).matrix();
   const Eigen::Matrix3d pitch =
       Eigen::AngleAxisd(c.pitch_deg * kDeg, Eigen::Vector3d::UnitX()).matrix();
-  const Eigen::Matrix3d roll = Eigen::AngleAxisd(c.roll_deg * kDeg, Eigen::Vector3d::UnitY()).matrix();
+  const Eigen::Matrix3d roll =
+      Eigen::AngleAxisd(c.roll_deg * kDeg, Eigen::Vector3d::UnitY()).matrix();
   return yaw * pitch * roll * level;
 }
 
@@ -97,9 +99,9 @@ Eigen::Vector3d TrueUpInCamera(const Camera& c) {
 }
 
 struct Noise {
-  double sigma_coeff = 0.0025;    // sigma = coeff * z^2, metres
-  double missing = 0.05;          // fraction of pixels with no depth
-  double flying = 0.005;          // fraction pushed 5-30 % farther (multipath), e.g. below the floor
+  double sigma_coeff = 0.0025;  // sigma = coeff * z^2, metres
+  double missing = 0.05;        // fraction of pixels with no depth
+  double flying = 0.005;        // fraction pushed 5-30 % farther (multipath), e.g. below the floor
 };
 
 enum class Surface { kNone, kFloor, kCeiling, kWall, kBox };
@@ -125,13 +127,18 @@ Rendered Render(const Room& room, const Camera& cam, const Intrinsics& k, const 
       const Eigen::Vector3d d = r * Eigen::Vector3d((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
       double best = std::numeric_limits<double>::infinity();
       Surface hit = Surface::kNone;
+      auto take = [&best, &hit](double t, Surface s) {
+        if (t < best) {
+          best = t;
+          hit = s;
+        }
+      };
+      // The camera is inside the room box: the ray leaves it through the nearest exit.
       auto exit_t = [&](double lo, double hi, int axis, Surface lo_s, Surface hi_s) {
         if (d(axis) > 1e-12) {
-          const double t = (hi - o(axis)) / d(axis);
-          if (t < best) best = t, hit = hi_s;
+          take((hi - o(axis)) / d(axis), hi_s);
         } else if (d(axis) < -1e-12) {
-          const double t = (lo - o(axis)) / d(axis);
-          if (t < best) best = t, hit = lo_s;
+          take((lo - o(axis)) / d(axis), lo_s);
         }
       };
       exit_t(room.x_min, room.x_max, 0, Surface::kWall, Surface::kWall);
@@ -156,7 +163,7 @@ Rendered Render(const Room& room, const Camera& cam, const Intrinsics& k, const 
           t_near = std::max(t_near, t0);
           t_far = std::min(t_far, t1);
         }
-        if (t_near <= t_far && t_near > 0.0 && t_near < best) best = t_near, hit = Surface::kBox;
+        if (t_near <= t_far && t_near > 0.0) take(t_near, Surface::kBox);
       }
       const size_t idx = static_cast<size_t>(v * k.width + u);
       out.surface[idx] = hit;
@@ -182,6 +189,7 @@ struct Errors {
   double floor_m = 0.0;
   double back_wall_deg = 180.0;  // best match to the back wall among the walls found
   double back_wall_offset_m = 1e9;
+  int spurious_walls = 0;  // walls matching none of the room's four (3 degrees, 10 cm)
 };
 
 Errors Measure(const RoomLayout& layout, const Room& room, const Camera& cam) {
@@ -198,6 +206,18 @@ Errors Measure(const RoomLayout& layout, const Room& room, const Camera& cam) {
       e.back_wall_deg = err;
       e.back_wall_offset_m = std::abs(-w.offset - truth_distance);
     }
+    // Room walls, normals into the room: x = x_min, x = x_max, y = y_max, y = y_min.
+    const Eigen::Vector3d n_world = WorldFromCamera(cam) * n_cam;
+    const Eigen::Vector3d normals[4] = {Eigen::Vector3d::UnitX(), -Eigen::Vector3d::UnitX(),
+                                        -Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitY()};
+    const double distances[4] = {cam.position.x() - room.x_min, room.x_max - cam.position.x(),
+                                 room.y_max - cam.position.y(), cam.position.y() - room.y_min};
+    bool matched = false;
+    for (int q = 0; q < 4; ++q) {
+      matched = matched || (AngleDeg(n_world, normals[q]) < 3.0 &&
+                            std::abs(-w.offset - distances[q]) < 0.10);
+    }
+    e.spurious_walls += matched ? 0 : 1;
   }
   return e;
 }
@@ -211,9 +231,9 @@ TEST(PointCloudTest, BackProjectRoundTripsAndSkipsMissing) {
   depth.width = k.width;
   depth.height = k.height;
   depth.depth.assign(static_cast<size_t>(k.width * k.height), 2.0f);
-  depth.depth[0] = 0.0f;                                        // (0, 0) missing
-  depth.depth[2] = std::numeric_limits<float>::quiet_NaN();     // (2, 0) missing
-  depth.depth[static_cast<size_t>(2 * k.width + 4)] = 1.25f;    // (4, 2)
+  depth.depth[0] = 0.0f;                                      // (0, 0) missing
+  depth.depth[2] = std::numeric_limits<float>::quiet_NaN();   // (2, 0) missing
+  depth.depth[static_cast<size_t>(2 * k.width + 4)] = 1.25f;  // (4, 2)
   auto cloud = BackProject(depth, k, 2);
   ASSERT_TRUE(cloud.ok()) << cloud.status().ToString();
   EXPECT_EQ(cloud->points.size(), static_cast<size_t>(32 * 24 - 2));
@@ -350,16 +370,21 @@ TEST(LayoutTest, RecoversGravityFloorAndBackWallOverPoses) {
     const Errors e = Measure(*layout, room, cam);
     SCOPED_TRACE(::testing::Message() << "h " << p.height << " pitch " << p.pitch << " roll "
                                       << p.roll << " yaw " << p.yaw);
-    std::printf("pose h %.1f pitch %5.1f roll %4.1f yaw %5.1f: gravity %.3f deg, floor %.4f m, "
-                "back wall %.3f deg / %.4f m, walls %zu, confidence %.2f\n",
-                p.height, p.pitch, p.roll, p.yaw, e.gravity_deg, e.floor_m, e.back_wall_deg,
-                e.back_wall_offset_m, layout->walls.size(), layout->gravity_confidence);
+    std::printf(
+        "pose h %.1f pitch %5.1f roll %4.1f yaw %5.1f: gravity %.3f deg, floor %.4f m, "
+        "back wall %.3f deg / %.4f m, walls %zu, confidence %.2f\n",
+        p.height, p.pitch, p.roll, p.yaw, e.gravity_deg, e.floor_m, e.back_wall_deg,
+        e.back_wall_offset_m, layout->walls.size(), layout->gravity_confidence);
     EXPECT_EQ(layout->gravity_source, GravitySource::kDepth);
     EXPECT_TRUE(layout->floor_found);
     EXPECT_LT(e.gravity_deg, 1.5);
+    // Regression guard for the joint floor + walls refinement: the orientation mode alone is
+    // 0.3-0.7 degrees off on these frames, the refined up under 0.1.
+    EXPECT_LT(e.gravity_deg, 0.25);
     EXPECT_LT(e.floor_m, 0.03);
     EXPECT_LT(e.back_wall_deg, 3.0);
     EXPECT_LT(e.back_wall_offset_m, 0.10);
+    EXPECT_EQ(e.spurious_walls, 0);  // the boxes' faces are not walls
     EXPECT_GT(layout->gravity_confidence, 0.3);
 
     // room_from_camera is a rotation.
@@ -399,6 +424,7 @@ TEST(LayoutTest, FullResolutionWithDefaultStride) {
   EXPECT_LT(e.gravity_deg, 1.5);
   EXPECT_LT(e.floor_m, 0.03);
   EXPECT_LT(e.back_wall_deg, 3.0);
+  EXPECT_EQ(e.spurious_walls, 0);
 }
 
 // The true up turned by `deg` about a horizontal axis mixing the camera's x and z.
@@ -530,6 +556,44 @@ TEST(LayoutTest, FloorIsTheLowestLargePlaneNotTheLowestPoint) {
   EXPECT_LT(e.floor_m, 0.03);
 }
 
+TEST(LayoutTest, TableTopHidingTheFloorIsNotTakenForIt) {
+  // A 2.4 m x 1 m table in front of a camera looking down at it: the floor is hidden, the table
+  // top is the lowest large horizontal plane, the table's front and the walls reach below it.
+  Room room;
+  room.boxes.push_back({Eigen::Vector3d(0.0, 1.3, 0.375), Eigen::Vector3d(2.4, 1.0, 0.75), 0.0});
+  const Intrinsics k = KinectIntrinsics(320);
+  Camera cam;
+  cam.position = Eigen::Vector3d(0.0, 0.0, 1.4);
+  cam.pitch_deg = -25.0;
+  cam.roll_deg = 2.0;
+  const Rendered r = Render(room, cam, k, Noise{}, 31);
+  int64_t floor_pixels = 0;
+  for (const Surface s : r.surface) floor_pixels += s == Surface::kFloor ? 1 : 0;
+  ASSERT_LT(floor_pixels, k.width * k.height / 1000);
+  const double table_height = -(cam.position.z() - 0.75);
+
+  auto layout = EstimateLayout(r.depth, k, LayoutOptions{}, std::nullopt);
+  ASSERT_TRUE(layout.ok()) << layout.status().ToString();
+  const Errors e = Measure(*layout, room, cam);
+  std::printf("table top: gravity %.3f deg, floor found %d, floor height %.3f m (true %.3f)\n",
+              e.gravity_deg, layout->floor_found, layout->floor_height, -cam.position.z());
+  // The table top is horizontal: gravity is still the depth's, and right.
+  EXPECT_EQ(layout->gravity_source, GravitySource::kDepth);
+  EXPECT_LT(e.gravity_deg, 1.5);
+  // But it is not the floor: what is seen below it says so. The height is then a bound.
+  EXPECT_FALSE(layout->floor_found);
+  EXPECT_LT(layout->floor_height, table_height - 0.3);
+  EXPECT_GT(layout->floor_height, -cam.position.z() - 0.1);
+
+  // Without the below-the-plane test the table top would be the floor.
+  LayoutOptions naive;
+  naive.max_below_floor_ratio = 1e9;
+  auto fooled = EstimateLayout(r.depth, k, naive, std::nullopt);
+  ASSERT_TRUE(fooled.ok());
+  EXPECT_TRUE(fooled->floor_found);
+  EXPECT_NEAR(fooled->floor_height, table_height, 0.03);
+}
+
 TEST(LayoutTest, IsDeterministic) {
   const Room room = FurnishedRoom();
   const Intrinsics k = KinectIntrinsics(320);
@@ -561,8 +625,9 @@ TEST(LayoutTest, ErrorsOnUnusableInput) {
             StatusCode::kFailedPrecondition);
 
   const Rendered r = Render(FurnishedRoom(), Camera{}, k, Noise{}, 4);
-  EXPECT_TRUE(
-      EstimateLayout(r.depth, k, LayoutOptions{}, Eigen::Vector3d::Zero()).status().IsInvalidArgument());
+  EXPECT_TRUE(EstimateLayout(r.depth, k, LayoutOptions{}, Eigen::Vector3d::Zero())
+                  .status()
+                  .IsInvalidArgument());
   EXPECT_TRUE(EstimateLayout(r.depth, k, LayoutOptions{},
                              Eigen::Vector3d(0, std::numeric_limits<double>::quiet_NaN(), 0))
                   .status()
@@ -575,7 +640,8 @@ TEST(LayoutTest, ErrorsOnUnusableInput) {
   EXPECT_TRUE(EstimateLayout(r.depth, k, bad, std::nullopt).status().IsInvalidArgument());
   DepthImage truncated = r.depth;
   truncated.depth.pop_back();
-  EXPECT_TRUE(EstimateLayout(truncated, k, LayoutOptions{}, std::nullopt).status().IsInvalidArgument());
+  EXPECT_TRUE(
+      EstimateLayout(truncated, k, LayoutOptions{}, std::nullopt).status().IsInvalidArgument());
 }
 
 }  // namespace
