@@ -28,6 +28,7 @@ add_subdirectory(lib/store)
 add_subdirectory(lib/geometry)
 add_subdirectory(lib/io)
 add_subdirectory(lib/eval)
+add_subdirectory(lib/synth)
 add_subdirectory(lib/pipeline)
 add_subdirectory(cmd)
 

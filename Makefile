@@ -27,7 +27,7 @@ DEB_PACKAGES := \
   libgtest-dev libgmock-dev libbenchmark-dev \
   clang-format
 
-.PHONY: all deps build test bench demo real-frames format clean configure
+.PHONY: all deps build test bench demo nyu-like real-frames real-sunrgbd format clean configure
 
 all: build
 
@@ -59,9 +59,13 @@ bench: build
 demo: build
 	HS_CACHE=$(CACHE) experiments/demo/run.sh $(BUILD_DIR)
 
-# One target per experiment under experiments/ (see experiments/Makefile).
+# One target per experiment under experiments/ (experiments/run.sh runs its stages in order).
+nyu-like: build
+	HS_CACHE=$(CACHE) SYNTH=configs/synth/nyu-like.pbtxt experiments/run.sh $@ $(BUILD_DIR)
 real-frames: build
-	$(MAKE) -C experiments $@ BIN=$(CURDIR)/$(BUILD_DIR)/bin CACHE=$(CACHE)
+	HS_CACHE=$(CACHE) SHOW="nyu0001 nyu0002 nyu0009" experiments/run.sh $@ $(BUILD_DIR)
+real-sunrgbd: build
+	HS_CACHE=$(CACHE) SHOW="000001 000002" experiments/run.sh $@ $(BUILD_DIR)
 
 format: deps
 	find cmd lib tests bench -name '*.h' -o -name '*.cc' | xargs clang-format -i

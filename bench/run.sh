@@ -1,31 +1,60 @@
 #!/usr/bin/env bash
-# make bench: micro-benchmarks (Google Benchmark), then whole-process stage timings with peak
-# memory. Usage: bench/run.sh BUILD_DIR
+# make bench: micro-benchmarks (Google Benchmark), then whole-process timings with peak memory:
+# the stage runner alone, and each built stage on synthetic frames, one core each.
+# Usage: bench/run.sh BUILD_DIR
 set -euo pipefail
 build=${1:-build}
+bin="$build/bin"
 out=${BENCH_OUT:-$build/bench-results}
+frames=${BENCH_FRAMES:-40}
 mkdir -p "$out"
 
 echo "== micro-benchmarks (one core) =="
 taskset -c 0 "$build/bench/hs_bench" --benchmark_out="$out/micro.json" \
   --benchmark_out_format=json --benchmark_min_time=0.5 2>&1 | grep -v '^\*\*\*'
 
-echo
-echo "== whole process: the per-frame stage runner =="
-printf '%-52s %9s %10s %10s %11s\n' "run" "wall_s" "items/s" "MB/s" "peak_rss_MB"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-row() {  # name items payload threads cores
-  local name=$1 items=$2 payload=$3 threads=$4 cores=$5
-  rm -rf "$tmp/store"
-  /usr/bin/time -f '%e %M' -o "$tmp/time" taskset -c "$cores" \
-    "$build/tests/fixtures/hs_test_stage_child" "$tmp/store" bench "$items" "$payload" 0 \
-    "$threads" 16 > /dev/null
+# timed NAME ITEMS CORES CMD...: one table row from /usr/bin/time.
+timed() {
+  local name=$1 items=$2 cores=$3
+  shift 3
+  /usr/bin/time -f '%e %M' -o "$tmp/time" taskset -c "$cores" "$@" > "$tmp/stdout" 2> "$tmp/stderr" || {
+    cat "$tmp/stderr" >&2
+    return 1
+  }
   read -r wall rss < "$tmp/time"
-  awk -v n="$name" -v w="$wall" -v r="$rss" -v i="$items" -v p="$payload" 'BEGIN {
+  awk -v n="$name" -v w="$wall" -v r="$rss" -v i="$items" 'BEGIN {
     if (w <= 0) w = 0.005;
-    printf "%-52s %9.2f %10.1f %10.1f %11.1f\n", n, w, i / w, i * p / w / 1e6, r / 1024 }'
+    printf "%-46s %8.2f %9.1f %10.1f %11.1f\n", n, w, i / w, 1000 * w / i, r / 1024 }'
 }
-row "500 items x 300 KB, 1 thread, 1 core" 500 300000 1 0
-row "500 items x 300 KB, 2 threads, 2 cores" 500 300000 2 0,1
-row "20000 items x 1 KB, 2 threads, 2 cores" 20000 1000 2 0,1
+header() { printf '%-46s %8s %9s %10s %11s\n' "$1" "wall_s" "items/s" "ms/item" "peak_rss_MB"; }
+
+echo
+echo "== whole process: the per-frame stage runner (fixture items) =="
+header "run"
+for spec in "500 300000 1 0" "500 300000 2 0,1" "20000 1000 2 0,1"; do
+  read -r n bytes threads cores <<< "$spec"
+  rm -rf "$tmp/store"
+  timed "$n items x $bytes B, $threads thread(s)" "$n" "$cores" \
+    "$build/tests/fixtures/hs_test_stage_child" "$tmp/store" bench "$n" "$bytes" 0 "$threads" 16
+done
+
+echo
+echo "== stages on $frames synthetic 640x480 frames, one thread on one core =="
+header "stage"
+data=data/bench-synth
+cache="$tmp/cache"
+exp=experiments/bench/experiment.pbtxt
+rm -rf "$data"
+timed "hs-synth (generate + write .mat, zlib)" "$frames" 0 \
+  "$bin/hs-synth" --config configs/synth/nyu-like.pbtxt --out "$data" --frames "$frames" --threads 1
+grep -o 'generating [0-9.]* frames/s per thread' "$tmp/stdout" | sed 's/^/  hs-synth: /'
+timed "hs-import (NYUv2 .mat -> store)" "$frames" 0 \
+  "$bin/hs-import" --experiment "$exp" --cache "$cache" --threads 1 -q
+timed "hs-extract layout" "$frames" 0 \
+  "$bin/hs-extract" layout --experiment "$exp" --cache "$cache" --threads 1 -q
+timed "hs-extract gt-cuboids" "$frames" 0 \
+  "$bin/hs-extract" gt-cuboids --experiment "$exp" --cache "$cache" --threads 1 -q
+timed "hs-extract layout (second run: cache hit)" "$frames" 0 \
+  "$bin/hs-extract" layout --experiment "$exp" --cache "$cache" --threads 1 -q

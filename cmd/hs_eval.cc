@@ -57,6 +57,8 @@ int main(int argc, char** argv) {
       std::printf("gt-fit: %d objects (%d ignored, %d unmatched)\n", e->objects, e->ignored,
                   e->unmatched);
       std::printf("  IoU: median %.3f, p10 %.3f\n", e->iou.median, e->iou.p10);
+      std::printf("  IoU of the %d not touching the image border: median %.3f, p10 %.3f\n",
+                  e->untruncated, e->iou_untruncated.median, e->iou_untruncated.p10);
     }
     return 0;
   }

@@ -1,22 +1,12 @@
 #!/usr/bin/env bash
-# make demo: the main job on the built-in data, as far as the pipeline is built.
+# make demo: the main job on the built-in synthetic data, as far as the pipeline is built:
+# hs-synth (configs/synth/demo.pbtxt), hs-import, layout, ground-truth cuboids, their
+# evaluation against the synthetic truth, and pictures of three frames.
 # Usage: experiments/demo/run.sh BUILD_DIR
 set -euo pipefail
 build=${1:-build}
-bin="$build/bin"
-cache=${HS_CACHE:-cache}
-experiment=experiments/demo/experiment.pbtxt
-
-echo "== hs-import: frames into the store ($cache) =="
-"$bin/hs-import" --experiment "$experiment" --cache "$cache"
+SYNTH=configs/synth/demo.pbtxt SHOW="${SHOW:-000001 000040 000100}" experiments/run.sh demo "$build"
 echo
-echo "== hs-cache ls =="
-"$bin/hs-cache" --cache "$cache" ls
-echo
-echo "== hs-cache verify =="
-"$bin/hs-cache" --cache "$cache" verify
-echo
-echo "Built so far: the store, the stage runner and hs-import for frame folders."
-echo "Not built yet: hs-synth (the built-in synthetic data), layout, cuboids, boundaries,"
-echo "proposals, the CRF and the reports; until hs-synth lands the demo imports the real NYUv2"
-echo "frames in ../shared/data/real/nyuv2-frames."
+echo "Built so far: synthetic data, import (NYUv2 .mat, SUN RGB-D, frame folders), room layout,"
+echo "ground-truth cuboids, hs-eval layout / gt-fit and hs-show. Not built yet: boundaries,"
+echo "proposals, the CRF and the reports."

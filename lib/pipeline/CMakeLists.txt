@@ -8,5 +8,6 @@ add_library(hs_pipeline STATIC
   gt_cuboids_stage.cc
   evaluate.cc
   show.cc
+  synth_job.cc
 )
-target_link_libraries(hs_pipeline PUBLIC hs_eval hs_io hs_geometry hs_store hs_core)
+target_link_libraries(hs_pipeline PUBLIC hs_eval hs_synth hs_io hs_geometry hs_store hs_core)

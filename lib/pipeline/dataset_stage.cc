@@ -47,11 +47,18 @@ Status AddToSplit(const DatasetConfig& config, const std::string& item, holiscen
   return Status::OK();
 }
 
-void SetIntrinsics(const holiscene::IntrinsicsConfig& c, holiscene::CameraIntrinsics* k) {
-  k->set_fx(c.fx());
-  k->set_fy(c.fy());
-  k->set_cx(c.cx());
-  k->set_cy(c.cy());
+// The configured intrinsics, scaled to a width x height image (pixel centres: a pixel's centre
+// at u maps to (u + 0.5) * s - 0.5).
+void SetIntrinsics(const holiscene::IntrinsicsConfig& c, int width, int height,
+                   holiscene::CameraIntrinsics* k) {
+  const double sx = static_cast<double>(width) / c.width();
+  const double sy = static_cast<double>(height) / c.height();
+  k->set_fx(c.fx() * sx);
+  k->set_fy(c.fy() * sy);
+  k->set_cx((c.cx() + 0.5) * sx - 0.5);
+  k->set_cy((c.cy() + 0.5) * sy - 0.5);
+  k->set_width(width);
+  k->set_height(height);
 }
 
 StatusOr<Source> FolderSource(const DatasetConfig& config, const std::string& path) {
@@ -84,11 +91,15 @@ StatusOr<Source> FolderSource(const DatasetConfig& config, const std::string& pa
   if (folder->intrinsics) {
     intrinsics = *folder->intrinsics;
     s.files.push_back(folder->dir + "/intrinsics.txt");
-  } else {
-    SetIntrinsics(config.intrinsics(), &intrinsics);
   }
-  s.read = [by_name, intrinsics](const std::string& item) {
-    return ReadFolderFrame(by_name->at(item), intrinsics);
+  const bool from_file = folder->intrinsics.has_value();
+  const holiscene::IntrinsicsConfig configured = config.intrinsics();
+  s.read = [by_name, intrinsics, from_file, configured](const std::string& item)
+      -> StatusOr<holiscene::Frame> {
+    HS_ASSIGN_OR_RETURN(holiscene::Frame frame, ReadFolderFrame(by_name->at(item), intrinsics));
+    if (!from_file)
+      SetIntrinsics(configured, frame.width(), frame.height(), frame.mutable_intrinsics());
+    return frame;
   };
   s.keep_alive = folder;
   return s;
@@ -167,7 +178,8 @@ StatusOr<Source> NyuSource(const DatasetConfig& config, const std::string& path,
   s.files = {path, splits_path};
   s.labels.set_label_set("nyu-labeled");
   for (const std::string& n : shared->names()) s.labels.add_names(n);
-  s.read = [shared](const std::string& item) -> StatusOr<holiscene::Frame> {
+  const holiscene::IntrinsicsConfig configured = config.intrinsics();
+  s.read = [shared, configured](const std::string& item) -> StatusOr<holiscene::Frame> {
     const int index = std::stoi(item) - 1;
     HS_ASSIGN_OR_RETURN(NyuImage image, shared->ReadFrame(index));
     const int w = image.width, h = image.height;
@@ -178,6 +190,7 @@ StatusOr<Source> NyuSource(const DatasetConfig& config, const std::string& path,
     f.set_scene_type(image.scene_type);
     f.set_width(w);
     f.set_height(h);
+    SetIntrinsics(configured, w, h, f.mutable_intrinsics());
     for (float a : image.accel) f.add_accel(a);
     const cv::Mat rgb(h, w, CV_8UC3, image.rgb.data());
     HS_ASSIGN_OR_RETURN(*f.mutable_rgb_png(), EncodePng(rgb, item));

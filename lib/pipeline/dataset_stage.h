@@ -16,7 +16,7 @@
 
 namespace hs {
 
-inline constexpr int kDatasetCodeVersion = 1;
+inline constexpr int kDatasetCodeVersion = 2;
 
 // `experiment_dir` resolves a relative dataset.path.
 StatusOr<StageRunSummary> RunDatasetStage(ArtifactStore& store,

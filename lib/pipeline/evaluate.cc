@@ -12,6 +12,7 @@
 #include <Eigen/Dense>
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
 
 #include "lib/core/proto_text.h"
 #include "lib/geometry/iou3d.h"
@@ -146,7 +147,7 @@ StatusOr<GtFitEvaluation> EvaluateGtFit(const StageContext& context) {
         "eval.synth_truth: not set; gt-fit compares against hs-synth's truth.pb");
   HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, gt_key));
   GtFitEvaluation e;
-  std::vector<double> ious;
+  std::vector<double> ious, untruncated;
   for (const std::string& item : items) {
     auto it = synth.find(item);
     if (it == synth.end()) continue;
@@ -189,10 +190,18 @@ StatusOr<GtFitEvaluation> EvaluateGtFit(const StageContext& context) {
                                     t.cuboid().size().z());
       theirs.yaw = t.cuboid().yaw();
       ious.push_back(IoU3d(ours, theirs));
+      if (!found->second->truncated()) untruncated.push_back(ious.back());
+      spdlog::debug("gt-fit {} {} ({},{}): IoU {:.3f}; fitted c=({:.2f},{:.2f},{:.2f}) s=({:.2f},{:.2f},{:.2f}) yaw {:.1f}; true c=({:.2f},{:.2f},{:.2f}) s=({:.2f},{:.2f},{:.2f}) yaw {:.1f}",
+                    item, t.class_name(), t.label(), t.instance(), ious.back(), ours.centre.x(),
+                    ours.centre.y(), ours.centre.z(), ours.size.x(), ours.size.y(), ours.size.z(),
+                    ours.yaw * 57.2958, theirs.centre.x(), theirs.centre.y(), theirs.centre.z(),
+                    theirs.size.x(), theirs.size.y(), theirs.size.z(), theirs.yaw * 57.2958);
     }
   }
   e.objects = static_cast<int>(ious.size());
   e.iou = Summarize(ious);
+  e.untruncated = static_cast<int>(untruncated.size());
+  e.iou_untruncated = Summarize(untruncated);
   return e;
 }
 
@@ -218,7 +227,9 @@ std::string ToJson(const GtFitEvaluation& e) {
   nlohmann::ordered_json j = {{"objects", e.objects},
                       {"ignored", e.ignored},
                       {"unmatched", e.unmatched},
-                      {"iou", Summary(e.iou)}};
+                      {"iou", Summary(e.iou)},
+                      {"untruncated", e.untruncated},
+                      {"iou_untruncated", Summary(e.iou_untruncated)}};
   return j.dump(2);
 }
 

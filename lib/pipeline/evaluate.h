@@ -29,6 +29,8 @@ struct GtFitEvaluation {
   int ignored = 0;   // fitted objects marked ignored
   int unmatched = 0; // true objects with no fitted object of the same (label, instance)
   SampleSummary iou;
+  int untruncated = 0;            // of `objects`, those not touching the image border
+  SampleSummary iou_untruncated;  // IoU over those
 };
 
 StatusOr<LayoutEvaluation> EvaluateLayout(const StageContext& context);

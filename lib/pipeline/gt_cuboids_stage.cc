@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <map>
+#include <optional>
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
@@ -167,6 +168,16 @@ StatusOr<StageRunSummary> RunGtCuboidsStage(const StageContext& context) {
         if (labels.empty()) return std::unique_ptr<google::protobuf::Message>(std::move(truth));
         HS_ASSIGN_OR_RETURN(cv::Mat instances, InstancesOf(frame));
         HS_ASSIGN_OR_RETURN(DepthImage depth, DepthOf(frame));
+        // Points come only from pixels the sensor measured (the raw depth, where the source has
+        // one): filled depth smears thin objects into what is behind them.
+        std::optional<DepthImage> measured;
+        if (!frame.raw_depth_png().empty()) {
+          holiscene::Frame raw_frame;
+          raw_frame.set_id(frame.id());
+          raw_frame.set_depth_png(frame.raw_depth_png());
+          HS_ASSIGN_OR_RETURN(DepthImage r, DepthOf(raw_frame));
+          measured = std::move(r);
+        }
         const Intrinsics k = IntrinsicsOf(frame);
         HS_ASSIGN_OR_RETURN(OrientedPointCloud oriented,
                             ComputeOrientedPoints(depth, k, normal_options));
@@ -193,7 +204,11 @@ StatusOr<StageRunSummary> RunGtCuboidsStage(const StageContext& context) {
           o->set_instance(object.instance);
           std::vector<Eigen::Vector3d> points, normals;
           const int self_label = object.label, self_instance = object.instance;
+          bool truncated = false;
           for (const Eigen::Vector2i& px : object.pixels) {
+            if (px.x() == 0 || px.y() == 0 || px.x() == k.width - 1 || px.y() == k.height - 1)
+              truncated = true;
+            if (measured && !IsValidDepth(measured->At(px.x(), px.y()))) continue;
             const float z = depth.At(px.x(), px.y());
             if (!IsValidDepth(z)) continue;
             points.push_back(room_from_camera * BackProjectPixel(k, px.x(), px.y(), z));
@@ -210,6 +225,7 @@ StatusOr<StageRunSummary> RunGtCuboidsStage(const StageContext& context) {
             normals.push_back(n);
           }
           o->set_pixel_count(static_cast<int>(points.size()));
+          o->set_truncated(truncated);
           if (static_cast<int>(points.size()) < config.min_pixels()) {
             o->set_ignored(true);
             continue;

@@ -4,8 +4,9 @@
 // Objects are the pairs (label, instance) of a frame's label and instance maps (a label map
 // without instances, like NYU's label13 files, gives one object per 8-connected component of a
 // label); raw names become classes through the class map, and layout names (floor, wall,
-// ceiling) and unmapped names are not objects. Each object's valid-depth pixels go to 3D in the
-// room frame and lib/geometry/cuboid_fit fits the box. Too small or badly fitted objects are kept
+// ceiling) and unmapped names are not objects. Each object's pixels with a measured depth (the
+// raw depth where the source has one) go to 3D in the room frame and lib/geometry/cuboid_fit
+// fits the box; objects touching the image border are flagged `truncated`. Too small or badly fitted objects are kept
 // but marked `ignored`, as the paper did. Sources that give 3D boxes (SUN RGB-D) keep them,
 // moved from the source's upright frame into the estimated room frame.
 // Reads: dataset, layout. Thread-safety: as RunPerFrameStage.
@@ -15,7 +16,7 @@
 
 namespace hs {
 
-inline constexpr int kGtCuboidsCodeVersion = 1;
+inline constexpr int kGtCuboidsCodeVersion = 2;
 
 StatusOr<StageKey> GtCuboidsStageKey(const StageContext& context);
 StatusOr<StageRunSummary> RunGtCuboidsStage(const StageContext& context);

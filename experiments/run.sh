@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Runs an experiment's built stages in order, then its evaluations and a few pictures.
+# Usage: experiments/run.sh NAME [BUILD_DIR]   (from the repository root)
+#   SYNTH=configs/synth/X.pbtxt  first make the synthetic data the experiment reads
+#   SHOW="000001 000002"         frames to draw (default: 000001 000002 000003)
+set -euo pipefail
+name=$1
+build=${2:-build}
+bin="$build/bin"
+cache=${HS_CACHE:-cache}
+exp="experiments/$name/experiment.pbtxt"
+out="out/$name"
+mkdir -p "$out"
+
+if [ -n "${SYNTH:-}" ]; then
+  echo "== hs-synth $SYNTH -> data/synth/$name =="
+  "$bin/hs-synth" --config "$SYNTH" --out "data/synth/$name"
+fi
+echo "== hs-import =="
+"$bin/hs-import" --experiment "$exp" --cache "$cache"
+echo "== hs-extract layout =="
+"$bin/hs-extract" layout --experiment "$exp" --cache "$cache"
+if grep -q '^gt_cuboids' "$exp"; then
+  echo "== hs-extract gt-cuboids =="
+  "$bin/hs-extract" gt-cuboids --experiment "$exp" --cache "$cache"
+fi
+echo "== hs-eval layout =="
+"$bin/hs-eval" layout --experiment "$exp" --cache "$cache" --json | tee "$out/layout.json"
+if grep -q 'synth_truth' "$exp"; then
+  echo "== hs-eval gt-fit =="
+  "$bin/hs-eval" gt-fit --experiment "$exp" --cache "$cache" --json | tee "$out/gt-fit.json"
+fi
+echo "== hs-show =="
+for f in ${SHOW:-000001 000002 000003}; do
+  "$bin/hs-show" --experiment "$exp" --cache "$cache" --frame "$f" --out "$out/frame-$f.png"
+done
+echo "Figures and pictures are in $out/"
