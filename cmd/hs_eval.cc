@@ -39,7 +39,7 @@ int main(int argc, char** argv) {
     if (json) {
       std::printf("%s\n", hs::ToJson(*e).c_str());
     } else {
-      std::printf("layout: %d frames (truth: %s)\n", e->frames, e->truth.c_str());
+      std::printf("layout: %d %s frames (truth: %s)\n", e->frames, e->split.c_str(), e->truth.c_str());
       std::printf("  gravity error: median %.2f deg, p90 %.2f deg, max %.2f deg\n",
                   e->gravity_error_deg.median, e->gravity_error_deg.p90, e->gravity_error_deg.max);
       if (e->frames_with_floor > 0)
@@ -54,8 +54,8 @@ int main(int argc, char** argv) {
     if (json) {
       std::printf("%s\n", hs::ToJson(*e).c_str());
     } else {
-      std::printf("gt-fit: %d objects (%d ignored, %d unmatched)\n", e->objects, e->ignored,
-                  e->unmatched);
+      std::printf("gt-fit: %d objects of %s frames (%d ignored, %d unmatched)\n", e->objects,
+                  e->split.c_str(), e->ignored, e->unmatched);
       std::printf("  IoU: median %.3f, p10 %.3f\n", e->iou.median, e->iou.p10);
       std::printf("  IoU of the %d not touching the image border: median %.3f, p10 %.3f\n",
                   e->untruncated, e->iou_untruncated.median, e->iou_untruncated.p10);

@@ -81,6 +81,20 @@ std::optional<int> NyuIndexOf(const holiscene::Frame& frame) {
   return std::nullopt;
 }
 
+// The frames of the configured split, by the dataset stage's @split.
+StatusOr<std::set<std::string>> SplitFrames(const StageContext& context, const StageKey& dataset,
+                                            std::vector<std::string> items) {
+  const std::string& which = context.experiment->eval().split();
+  if (which == "all") return std::set<std::string>(items.begin(), items.end());
+  if (which != "test" && which != "train")
+    return Status::InvalidArgument(
+        fmt::format("eval.split: '{}' (expected \"test\", \"train\" or \"all\")", which));
+  holiscene::Split split;
+  HS_RETURN_IF_ERROR(context.store->Get(dataset.ItemKey("@split"), &split));
+  const auto& list = which == "test" ? split.test() : split.train();
+  return std::set<std::string>(list.begin(), list.end());
+}
+
 }  // namespace
 
 StatusOr<LayoutEvaluation> EvaluateLayout(const StageContext& context) {
@@ -91,11 +105,14 @@ StatusOr<LayoutEvaluation> EvaluateLayout(const StageContext& context) {
   HS_ASSIGN_OR_RETURN(auto synth, LoadSynthTruth(context));
   HS_ASSIGN_OR_RETURN(auto nyu, LoadNyuRotations(context));
   HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, layout_key));
+  HS_ASSIGN_OR_RETURN(std::set<std::string> measured, SplitFrames(context, dataset, items));
   LayoutEvaluation e;
+  e.split = context.experiment->eval().split();
   std::vector<double> gravity, floor;
   std::vector<std::pair<double, std::string>> by_error;
   std::set<std::string> kinds;
   for (const std::string& item : items) {
+    if (!measured.count(item)) continue;
     holiscene::RoomLayout layout;
     HS_RETURN_IF_ERROR(store.Get(layout_key.ItemKey(item), &layout));
     holiscene::Frame frame;
@@ -146,9 +163,13 @@ StatusOr<GtFitEvaluation> EvaluateGtFit(const StageContext& context) {
     return Status::InvalidArgument(
         "eval.synth_truth: not set; gt-fit compares against hs-synth's truth.pb");
   HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, gt_key));
+  HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetStageKey(*context.experiment, context.experiment_dir));
+  HS_ASSIGN_OR_RETURN(std::set<std::string> measured, SplitFrames(context, dataset, items));
   GtFitEvaluation e;
+  e.split = context.experiment->eval().split();
   std::vector<double> ious, untruncated;
   for (const std::string& item : items) {
+    if (!measured.count(item)) continue;
     auto it = synth.find(item);
     if (it == synth.end()) continue;
     const holiscene::SynthFrameTruth& truth = it->second;
@@ -215,6 +236,7 @@ nlohmann::ordered_json Summary(const SampleSummary& s) {
 
 std::string ToJson(const LayoutEvaluation& e) {
   nlohmann::ordered_json j = {{"frames", e.frames},
+                      {"split", e.split},
                       {"frames_with_floor", e.frames_with_floor},
                       {"truth", e.truth},
                       {"gravity_error_deg", Summary(e.gravity_error_deg)},
@@ -225,6 +247,7 @@ std::string ToJson(const LayoutEvaluation& e) {
 
 std::string ToJson(const GtFitEvaluation& e) {
   nlohmann::ordered_json j = {{"objects", e.objects},
+                      {"split", e.split},
                       {"ignored", e.ignored},
                       {"unmatched", e.unmatched},
                       {"iou", Summary(e.iou)},

@@ -15,7 +15,9 @@
 
 namespace hs {
 
+// Both measure the frames of the experiment's eval.split (default: the test split).
 struct LayoutEvaluation {
+  std::string split;            // the split measured
   int frames = 0;               // frames with a gravity truth
   int frames_with_floor = 0;    // of them, with a floor-height truth (synthetic)
   std::string truth;            // "synth", "rtilt", "nyu-rotations" or a mix joined by '+'
@@ -25,6 +27,7 @@ struct LayoutEvaluation {
 };
 
 struct GtFitEvaluation {
+  std::string split;
   int objects = 0;   // true objects matched to a fitted, not ignored cuboid
   int ignored = 0;   // fitted objects marked ignored
   int unmatched = 0; // true objects with no fitted object of the same (label, instance)

@@ -85,7 +85,8 @@ StatusOr<SynthJobSummary> WriteSynthDataset(const holiscene::SynthConfig& config
     const int count = std::min(chunk, config.frames() - first + 1);
     HS_RETURN_IF_ERROR(ParallelFor(count, threads, [&](int64_t i) -> Status {
       const auto t0 = std::chrono::steady_clock::now();
-      HS_ASSIGN_OR_RETURN(frames[i], GenerateFrame(config, first + static_cast<int>(i)));
+      // Into the slot's buffers from the last chunk: fresh 7 MB buffers a frame cost page faults.
+      HS_RETURN_IF_ERROR(GenerateFrameInto(config, first + static_cast<int>(i), &frames[i]));
       generate_ns += std::chrono::duration_cast<std::chrono::nanoseconds>(
                          std::chrono::steady_clock::now() - t0)
                          .count();
@@ -105,7 +106,13 @@ StatusOr<SynthJobSummary> WriteSynthDataset(const holiscene::SynthConfig& config
       image.scene_type = f.truth.scene_type();
       image.accel = f.accel;
       HS_RETURN_IF_ERROR(writer.Append(image));
-      *truth.add_frames() = std::move(f.truth);
+      *truth.add_frames() = f.truth;
+      // Hand the buffers back to the slot for the next chunk.
+      f.rgb = std::move(image.rgb);
+      f.depth = std::move(image.depth);
+      f.raw_depth = std::move(image.raw_depth);
+      f.labels = std::move(image.labels);
+      f.instances = std::move(image.instances);
       progress.Advance(1);
     }
   }

@@ -7,7 +7,10 @@
 // (affine in the image) for planar faces. Per pixel the winner's material is evaluated
 // (procedural texture in the face's own metric coordinates) and shaded Lambertian from the
 // scene's point lights plus ambient light; no shadows, no inter-reflection. The frame is then
-// auto-exposed, gamma-encoded, softened by a 3x3 binomial blur and given sensor noise.
+// auto-exposed (a random key), white-balanced slightly warm, vignetted, gamma-encoded (1/2.2),
+// softened by a 3x3 binomial blur and given per-channel sensor noise (triangular, of standard
+// deviation rgb_noise_sigma). Per-pixel noise draws are sums of uniforms taken from hs::Rng,
+// not <random> distributions; textures are hashed value noise seeded from the scene's draws.
 //
 // Raw depth (NYU rawDepths) simulates a Kinect v1: disparity d = f b / z at the sensor's own
 // focal length (580 px at 640 wide) and baseline (7.5 cm), per-pixel disparity noise (so depth

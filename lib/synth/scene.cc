@@ -3,6 +3,8 @@
 // Thread-safety: pure functions over their arguments; the name tables are immutable statics.
 #include "lib/synth/scene.h"
 
+#include "lib/core/proto_text.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -78,66 +80,15 @@ const LabelTable& Labels() {
 // ---------------------------------------------------------------------------------------------
 // Config validation.
 
-double NumericValue(const pb::Message& m, const pb::FieldDescriptor* f, int index) {
-  const pb::Reflection* r = m.GetReflection();
-  const bool rep = f->is_repeated();
-  switch (f->cpp_type()) {
-    case pb::FieldDescriptor::CPPTYPE_INT32:
-      return rep ? r->GetRepeatedInt32(m, f, index) : r->GetInt32(m, f);
-    case pb::FieldDescriptor::CPPTYPE_INT64:
-      return static_cast<double>(rep ? r->GetRepeatedInt64(m, f, index) : r->GetInt64(m, f));
-    case pb::FieldDescriptor::CPPTYPE_UINT32:
-      return rep ? r->GetRepeatedUInt32(m, f, index) : r->GetUInt32(m, f);
-    case pb::FieldDescriptor::CPPTYPE_UINT64:
-      return static_cast<double>(rep ? r->GetRepeatedUInt64(m, f, index) : r->GetUInt64(m, f));
-    case pb::FieldDescriptor::CPPTYPE_DOUBLE:
-      return rep ? r->GetRepeatedDouble(m, f, index) : r->GetDouble(m, f);
-    case pb::FieldDescriptor::CPPTYPE_FLOAT:
-      return rep ? r->GetRepeatedFloat(m, f, index) : r->GetFloat(m, f);
-    default:
-      return 0;
-  }
-}
-
 std::string FormatNumber(double v) {
   char buf[64];
   std::snprintf(buf, sizeof(buf), "%.17g", v);
   return buf;
 }
 
-// The schema's (min_value)/(max_value) on every field, set or defaulted.
-Status CheckBounds(const pb::Message& m, const std::string& path) {
-  const pb::Descriptor* d = m.GetDescriptor();
-  const pb::Reflection* r = m.GetReflection();
-  for (int i = 0; i < d->field_count(); ++i) {
-    const pb::FieldDescriptor* f = d->field(i);
-    const std::string fp = path.empty() ? f->name() : path + "." + f->name();
-    if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
-      if (f->is_repeated()) {
-        for (int j = 0; j < r->FieldSize(m, f); ++j)
-          HS_RETURN_IF_ERROR(
-              CheckBounds(r->GetRepeatedMessage(m, f, j), fp + "[" + std::to_string(j) + "]"));
-      } else {
-        HS_RETURN_IF_ERROR(CheckBounds(r->GetMessage(m, f), fp));
-      }
-      continue;
-    }
-    const pb::FieldOptions& opts = f->options();
-    const bool has_min = opts.HasExtension(holiscene::min_value);
-    const bool has_max = opts.HasExtension(holiscene::max_value);
-    if (!has_min && !has_max) continue;
-    const int count = f->is_repeated() ? r->FieldSize(m, f) : 1;
-    for (int j = 0; j < count; ++j) {
-      const double v = NumericValue(m, f, j);
-      const double lo = has_min ? opts.GetExtension(holiscene::min_value) : -INFINITY;
-      const double hi = has_max ? opts.GetExtension(holiscene::max_value) : INFINITY;
-      if (std::isnan(v) || v < lo || v > hi)
-        return Status::InvalidArgument("synth config: field '" + fp + "' = " + FormatNumber(v) +
-                                       " is out of range [" + FormatNumber(lo) + ", " +
-                                       FormatNumber(hi) + "]");
-    }
-  }
-  return Status::OK();
+// The schema's (min_value)/(max_value), as loading a config file checks them.
+Status CheckBounds(const pb::Message& m, const std::string& /*path*/) {
+  return CheckFieldRanges(m, "synth config");
 }
 
 Status CheckPair(double lo, double hi, const char* lo_name, const char* hi_name) {

@@ -12,19 +12,13 @@ namespace {
 using testing_util::RunProcess;
 using testing_util::TempDir;
 
-std::string KeyFrom(const std::string& out) {
-  const size_t a = out.find("key=");
-  const size_t b = out.find(' ', a);
-  return out.substr(a + 4, b - a - 4);
-}
-
 TEST(HsCacheTest, ListsShowsVerifiesAndRemoves) {
   TempDir dir;
   const std::string cache = dir.Sub("cache");
   const auto made =
       RunProcess({HS_STAGE_CHILD_BIN, cache, "fixture", "7", "300", "0", "1", "2"});
   ASSERT_EQ(made.exit_code, 0) << made.err;
-  const std::string key = KeyFrom(made.out);
+  const std::string key = testing_util::StageKeyFromChildOutput(made.out);
   const std::string hex = key.substr(key.find('/') + 1);
 
   auto ls = RunProcess({HS_CACHE_BIN, "--cache", cache, "ls"});

@@ -52,6 +52,7 @@ TEST(SynthPipelineTest, SyntheticFramesRunThroughTheNyuPathAndMeetTheLayoutTarge
   experiment.mutable_dataset()->set_path(data + "/nyu_depth_v2_labeled.mat");
   experiment.mutable_gt_cuboids()->set_class_map(kRepo + "/configs/classes/nyu21.pbtxt");
   experiment.mutable_eval()->set_synth_truth(data + "/truth.pb");
+  experiment.mutable_eval()->set_split("all");
   auto store = ArtifactStore::Open(dir.Sub("cache"));
   ASSERT_TRUE(store.ok());
   StageContext context;

@@ -39,12 +39,6 @@ std::map<std::string, std::string> Items(ArtifactStore& store, const std::string
   return out;
 }
 
-std::string KeyFrom(const std::string& out) {
-  const size_t a = out.find("key=");
-  const size_t b = out.find(' ', a);
-  return out.substr(a + 4, b - a - 4);
-}
-
 TEST(ProcessTest, KilledMidRunLeavesWholeFramesAndResumesToTheSameResult) {
   TempDir dir;
   const std::string cache = dir.Sub("killed"), clean = dir.Sub("clean");
@@ -52,7 +46,7 @@ TEST(ProcessTest, KilledMidRunLeavesWholeFramesAndResumesToTheSameResult) {
   // Learn the stage key from a complete run elsewhere (the key does not depend on the store).
   const auto reference = RunProcess(Child(clean, "fx", kItems, 20000, 0, 2, 4));
   ASSERT_EQ(reference.exit_code, 0) << reference.err;
-  const std::string stage_key = KeyFrom(reference.out);
+  const std::string stage_key = testing_util::StageKeyFromChildOutput(reference.out);
   const std::string prefix = stage_key + "/";
 
   const int pid = StartProcess(Child(cache, "fx", kItems, 20000, 25, 2, 4));

@@ -71,4 +71,11 @@ ProcessResult RunProcess(const std::vector<std::string>& argv) {
 
 int StartProcess(const std::vector<std::string>& argv) { return Spawn(argv, "/dev/null", "/dev/null"); }
 
+std::string StageKeyFromChildOutput(const std::string& out) {
+  const size_t a = out.find("key=");
+  if (a == std::string::npos) return "";
+  const size_t b = out.find(' ', a);
+  return out.substr(a + 4, b - a - 4);
+}
+
 }  // namespace hs::testing_util

@@ -30,4 +30,7 @@ ProcessResult RunProcess(const std::vector<std::string>& argv);
 // Starts a process without waiting; returns its pid (stdout/stderr to /dev/null).
 int StartProcess(const std::vector<std::string>& argv);
 
+// The stage key the fixture stage prints: "key=<stage>/<hex> computed=..." -> "<stage>/<hex>".
+std::string StageKeyFromChildOutput(const std::string& out);
+
 }  // namespace hs::testing_util

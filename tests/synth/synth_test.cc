@@ -254,7 +254,9 @@ TEST(SynthGeneratorTest, BuffersAndTruthAreWellFormed) {
     // Filled depth: no holes anywhere, and the raw value wherever the sensor had one.
     for (size_t k = 0; k < n; ++k) {
       ASSERT_TRUE(std::isfinite(f->depth[k]) && f->depth[k] > 0) << "hole at pixel " << k;
-      if (f->raw_depth[k] > 0) ASSERT_EQ(f->depth[k], f->raw_depth[k]);
+      if (f->raw_depth[k] > 0) {
+        ASSERT_EQ(f->depth[k], f->raw_depth[k]);
+      }
     }
     const auto& t = f->truth;
     EXPECT_EQ(t.frame_index(), i);
@@ -621,7 +623,9 @@ TEST(SynthKinectTest, FilledDepthHasNoHolesWhenRawIsMostlyOrAllMissing) {
   for (size_t k = 0; k < img->raw_depth.size(); ++k) {
     missing += img->raw_depth[k] == 0;
     ASSERT_GT(img->depth[k], 0.0f) << "pixel " << k;
-    if (img->raw_depth[k] > 0) ASSERT_EQ(img->depth[k], img->raw_depth[k]);
+    if (img->raw_depth[k] > 0) {
+      ASSERT_EQ(img->depth[k], img->raw_depth[k]);
+    }
   }
   EXPECT_GT(missing, img->raw_depth.size() / 3);
   // Nothing in range at all: the fill falls back to the maximum range.
