@@ -846,7 +846,16 @@ StatusOr<RoomLayout> EstimateLayout(
     const double floor_fraction = static_cast<double>(depth_up->plane_inliers) / n_d;
     if (prior) layout.prior_angle_deg = AngleDeg(*prior, depth_up->up);
     const bool disagrees = prior && layout.prior_angle_deg > o.prior_trust_deg;
-    if (disagrees && floor_fraction < o.min_override_floor_fraction) {
+    // Overriding the prior takes a floor that is found at the depth's own up: a large
+    // horizontal-looking plane that FindFloor then rejects (a table top, or a slanted face seen
+    // close up) is no evidence against the accelerometer.
+    bool floor_at_depth_up = true;
+    if (disagrees) {
+      const std::optional<HorizontalPlane> floor = FindFloor(s, depth_up->up, o, floor_min);
+      floor_at_depth_up =
+          floor && static_cast<double>(floor->inliers.size()) / n_d >= o.min_override_floor_fraction;
+    }
+    if (disagrees && (floor_fraction < o.min_override_floor_fraction || !floor_at_depth_up)) {
       layout.gravity_source = GravitySource::kPrior;
       up = *prior;
     } else {
