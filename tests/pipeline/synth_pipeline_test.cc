@@ -1,5 +1,7 @@
 // hs-synth's job end to end: synthetic frames written in NYU's layout, imported through the
 // NYUv2 reader, layout and cuboids computed and evaluated against the synthetic truth.
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include <gtest/gtest.h>
@@ -11,6 +13,7 @@
 #include "lib/pipeline/gt_cuboids_stage.h"
 #include "lib/pipeline/layout_stage.h"
 #include "lib/pipeline/synth_job.h"
+#include "lib/synth/generator.h"
 #include "lib/synth/scene.h"
 #include "tests/store/test_util.h"
 
@@ -80,6 +83,33 @@ TEST(SynthPipelineTest, SyntheticFramesRunThroughTheNyuPathAndMeetTheLayoutTarge
   EXPECT_GE(fit->iou.min, 0.0);
   EXPECT_LE(fit->iou.max, 1.0);
   EXPECT_GT(fit->iou.max, 0.5);  // some fits are good: the frames, layout and truth agree
+}
+
+}  // namespace
+}  // namespace hs
+
+namespace hs {
+namespace {
+
+// nyu-like frame 155 is a close-up of a wall with blinds and no floor in view: a slanted face
+// once overrode the (correct) accelerometer prior by 42 degrees. The prior must stand.
+TEST(SynthLayoutRegressionTest, NoFloorInViewKeepsTheAccelerometerPrior) {
+  holiscene::SynthConfig synth;
+  ASSERT_TRUE(ParseTextProtoFile(kRepo + "/configs/synth/nyu-like.pbtxt", &synth).ok());
+  auto frame = GenerateFrame(synth, 155);
+  ASSERT_TRUE(frame.ok()) << frame.status().ToString();
+  DepthImage depth{frame->width, frame->height, frame->depth};
+  const auto& k = frame->truth.camera().intrinsics();
+  const Intrinsics intrinsics{k.fx(), k.fy(), k.cx(), k.cy(), frame->width, frame->height};
+  const Eigen::Vector3d prior(frame->accel[0], frame->accel[1], frame->accel[2]);
+  auto layout = EstimateLayout(depth, intrinsics, LayoutOptions{}, prior);
+  ASSERT_TRUE(layout.ok()) << layout.status().ToString();
+  Eigen::Matrix3d truth;
+  for (int i = 0; i < 9; ++i) truth(i / 3, i % 3) = frame->truth.camera().room_from_camera().m(i);
+  const double error =
+      std::acos(std::clamp(layout->UpInCamera().dot(truth.row(2).transpose()), -1.0, 1.0)) *
+      180.0 / M_PI;
+  EXPECT_LT(error, 5.0) << "gravity source " << static_cast<int>(layout->gravity_source);
 }
 
 }  // namespace
