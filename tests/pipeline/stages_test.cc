@@ -52,7 +52,7 @@ TEST_F(StagesTest, SunRgbdLayoutAgreesWithRtiltAndBoxesAreKept) {
   experiment_.mutable_gt_cuboids()->set_class_map(kRepo + "/configs/classes/sunrgbd21.pbtxt");
   Open();
   RunAll();
-  // The target: within 3 degrees of the dataset's own Rtilt.
+  // The project's target: within 3 degrees of the dataset's own Rtilt.
   auto e = EvaluateLayout(context_);
   ASSERT_TRUE(e.ok()) << e.status().ToString();
   EXPECT_EQ(e->frames, 2);

@@ -73,7 +73,7 @@ TEST(SynthPipelineTest, SyntheticFramesRunThroughTheNyuPathAndMeetTheLayoutTarge
   ASSERT_TRUE(e.ok()) << e.status().ToString();
   EXPECT_EQ(e->frames, 6);
   EXPECT_EQ(e->frames_with_floor, 6);
-  // The targets for the layout (median gravity <= 2 degrees, floor <= 5 cm).
+  // The project's layout targets (median gravity <= 2 degrees, floor <= 5 cm).
   EXPECT_LE(e->gravity_error_deg.median, 2.0);
   EXPECT_LE(e->floor_error_m.median, 0.05);
 
