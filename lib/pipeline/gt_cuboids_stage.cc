@@ -1,7 +1,9 @@
 #include "lib/pipeline/gt_cuboids_stage.h"
 
 #include <cmath>
+#include <limits>
 #include <map>
+#include <numbers>
 #include <optional>
 
 #include <Eigen/Dense>
@@ -60,6 +62,26 @@ void MoveGivenBox(const holiscene::Cuboid& in, const Eigen::Matrix3d& room_from_
   const Eigen::Vector3d heading =
       room_from_source * Eigen::Vector3d(std::cos(in.yaw()), std::sin(in.yaw()), 0);
   out->set_yaw(std::atan2(heading.y(), heading.x()));
+}
+
+// Extends `box` to each wall its side faces within `snap` metres, when the side is square to
+// the wall: what stands against a wall is seen from the front only.
+void ExtendToWalls(const holiscene::RoomLayout& layout, double snap, Cuboid* box) {
+  const double cos_square = std::cos(10.0 * std::numbers::pi / 180.0);
+  for (const holiscene::WallPlane& wall : layout.walls()) {
+    const Eigen::Vector3d n(wall.normal().x(), wall.normal().y(), 0);
+    if (n.norm() < 0.5) continue;
+    double nearest = std::numeric_limits<double>::infinity();
+    for (const Eigen::Vector3d& c : box->Corners()) nearest = std::min(nearest, n.dot(c));
+    const double gap = nearest - wall.offset();  // the room side of a wall has n . p > offset
+    if (!(gap > 0 && gap <= snap)) continue;
+    const Eigen::Vector3d ax(std::cos(box->yaw), std::sin(box->yaw), 0);
+    const Eigen::Vector3d ay(-std::sin(box->yaw), std::cos(box->yaw), 0);
+    if (std::abs(ax.dot(n)) >= cos_square) box->size.x() += gap;
+    else if (std::abs(ay.dot(n)) >= cos_square) box->size.y() += gap;
+    else continue;
+    box->centre -= n.normalized() * (gap / 2);
+  }
 }
 
 struct ObjectPixels {
@@ -235,7 +257,17 @@ StatusOr<StageRunSummary> RunGtCuboidsStage(const StageContext& context) {
             o->set_ignored(true);
             continue;
           }
-          SetCuboid(fitted->cuboid, o->mutable_cuboid());
+          Cuboid box = fitted->cuboid;
+          if (layout.floor_found() && config.floor_snap_m() > 0) {
+            const double bottom = box.centre.z() - box.size.z() / 2;
+            const double gap = bottom - layout.floor_height();
+            if (gap > 0 && gap <= config.floor_snap_m()) {
+              box.size.z() += gap;
+              box.centre.z() -= gap / 2;
+            }
+          }
+          if (config.wall_snap_m() > 0) ExtendToWalls(layout, config.wall_snap_m(), &box);
+          SetCuboid(box, o->mutable_cuboid());
           o->set_fit_inliers(static_cast<float>(fitted->inside_fraction));
           if (fitted->inside_fraction < config.min_inside_fraction() ||
               fitted->cuboid.size.maxCoeff() > config.max_side_m())
