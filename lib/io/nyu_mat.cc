@@ -481,15 +481,14 @@ StatusOr<std::vector<std::string>> Mat5CellToStrings(const matvar_t* cell, const
   return out;
 }
 
-StatusOr<std::vector<double>> Mat5ToDoubles(const matvar_t* var, const Where& where) {
+// Every element of a real numeric v5 variable, in MATLAB's column-major order.
+StatusOr<std::vector<double>> Mat5NumericValues(const matvar_t* var, const Where& where) {
   if (var->isComplex || var->isLogical || var->class_type < MAT_C_DOUBLE ||
       var->class_type > MAT_C_UINT64) {
     return ClassError(var->isLogical ? "logical" : ClassName(var->class_type),
                       "a real numeric class", where);
   }
-  const Dims dims = DimsOf(var);
-  if (!IsVector(dims)) return ShapeError(dims, "a 1xN or Nx1 vector", where);
-  const size_t n = NumElements(dims);
+  const size_t n = NumElements(DimsOf(var));
   if (n > 0 && var->data == nullptr) {
     return Error(StatusCode::kCorruption, where, "numeric data missing");
   }
@@ -511,6 +510,13 @@ StatusOr<std::vector<double>> Mat5ToDoubles(const matvar_t* var, const Where& wh
     default: break;
   }
   return out;
+}
+
+StatusOr<std::vector<double>> Mat5VectorAsDoubles(const matvar_t* var, const Where& where) {
+  HS_ASSIGN_OR_RETURN(std::vector<double> values, Mat5NumericValues(var, where));
+  const Dims dims = DimsOf(var);
+  if (!IsVector(dims)) return ShapeError(dims, "a 1xN or Nx1 vector", where);
+  return values;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1342,7 +1348,27 @@ StatusOr<std::vector<double>> ReadNumericVector(const std::string& path,
   }
   HS_ASSIGN_OR_RETURN(MatFile mat, OpenMat5(path, call));
   HS_ASSIGN_OR_RETURN(MatVar var, ReadMat5Variable(mat.get(), where, call));
-  return Mat5ToDoubles(var.get(), where);
+  return Mat5VectorAsDoubles(var.get(), where);
+}
+
+StatusOr<NumericMatrix> ReadNumericMatrix(const std::string& path, const std::string& variable) {
+  HS_ASSIGN_OR_RETURN(const MatVersion version, SniffMatVersion(path));
+  const Where where{path, variable};
+  if (version == MatVersion::kV73)
+    return Error(StatusCode::kInvalidArgument, where, "matrices are read from MAT v5 files only");
+  MatioCall call;
+  HS_ASSIGN_OR_RETURN(MatFile mat, OpenMat5(path, call));
+  HS_ASSIGN_OR_RETURN(MatVar var, ReadMat5Variable(mat.get(), where, call));
+  const Dims dims = DimsOf(var.get());
+  if (dims.size() != 2) return ShapeError(dims, "a 2-D matrix", where);
+  HS_ASSIGN_OR_RETURN(std::vector<double> column_major, Mat5NumericValues(var.get(), where));
+  NumericMatrix m;
+  m.rows = static_cast<int64_t>(dims[0]);
+  m.cols = static_cast<int64_t>(dims[1]);
+  m.values.resize(column_major.size());
+  for (int64_t r = 0; r < m.rows; ++r)
+    for (int64_t c = 0; c < m.cols; ++c) m.values[r * m.cols + c] = column_major[c * m.rows + r];
+  return m;
 }
 
 namespace {

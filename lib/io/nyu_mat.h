@@ -154,6 +154,15 @@ StatusOr<std::vector<std::string>> ReadCellStrings(const std::string& path,
 StatusOr<std::vector<double>> ReadNumericVector(const std::string& path,
                                                 const std::string& variable);
 
+// A real numeric 2-D matrix of a MAT v5 file (e.g. SUN RGB-D's N x 6 `instance` point cloud),
+// converted to double, row-major: values[r * cols + c].
+struct NumericMatrix {
+  int64_t rows = 0;
+  int64_t cols = 0;
+  std::vector<double> values;
+};
+StatusOr<NumericMatrix> ReadNumericMatrix(const std::string& path, const std::string& variable);
+
 // classMapping40.mat: raw NYU label id i (1-based) -> class40 id map_class[i - 1].
 struct NyuClassMapping40 {
   std::vector<std::string> raw_names;    // allClassName, in the labeled file's names order

@@ -1,12 +1,9 @@
 #include "lib/io/sunrgbd.h"
 
-#include <matio.h>
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <limits>
-#include <mutex>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -15,43 +12,11 @@
 #include <opencv2/imgproc.hpp>
 
 #include "lib/core/proto_text.h"
+#include "lib/io/nyu_mat.h"
 
 namespace hs {
 namespace {
 namespace fs = std::filesystem;
-
-std::mutex g_matio_mu;  // matio is not re-entrant
-
-// Reads an N x 6 single matrix `instance` as row-major N*6 floats.
-Status ReadInstance(const std::string& path, std::vector<float>* out, int* rows) {
-  std::lock_guard lock(g_matio_mu);
-  mat_t* mat = Mat_Open(path.c_str(), MAT_ACC_RDONLY);
-  if (mat == nullptr)
-    return fs::exists(path) ? Status::Corruption(fmt::format("{}: not a readable MAT file", path))
-                            : Status::NotFound(fmt::format("{}: no such file", path));
-  matvar_t* var = Mat_VarRead(mat, "instance");
-  if (var == nullptr) {
-    Mat_Close(mat);
-    return Status::NotFound(fmt::format("{}: no variable 'instance' (or it cannot be read)", path));
-  }
-  Status status;
-  if (var->class_type != MAT_C_SINGLE || var->rank != 2 || var->dims[1] != 6 ||
-      var->data == nullptr) {
-    status = Status::InvalidArgument(fmt::format(
-        "{}: variable 'instance' must be N x 6 single, found class {} rank {} with {} columns",
-        path, static_cast<int>(var->class_type), var->rank, var->rank >= 2 ? var->dims[1] : 0));
-  } else {
-    const size_t n = var->dims[0];
-    const float* data = static_cast<const float*>(var->data);
-    out->resize(n * 6);
-    for (size_t i = 0; i < n; ++i)
-      for (size_t j = 0; j < 6; ++j) (*out)[i * 6 + j] = data[j * n + i];  // column-major
-    *rows = static_cast<int>(n);
-  }
-  Mat_VarFree(var);
-  Mat_Close(mat);
-  return status;
-}
 
 StatusOr<std::vector<double>> ReadNumbers(std::istream& in, int count, const std::string& path,
                                           int line) {
@@ -147,14 +112,17 @@ StatusOr<SunFrame> ReadSunFrame(const std::string& dir, const std::string& name)
     HS_ASSIGN_OR_RETURN(f.boxes, ReadSunLabels(label_path));
   }
 
-  std::vector<float> cloud;
   const std::string depth_path = (root / "depth" / (name + ".mat")).string();
-  HS_RETURN_IF_ERROR(ReadInstance(depth_path, &cloud, &f.points));
+  HS_ASSIGN_OR_RETURN(NumericMatrix cloud, ReadNumericMatrix(depth_path, "instance"));
+  if (cloud.cols != 6)
+    return Status::InvalidArgument(fmt::format(
+        "{}: variable 'instance' has {} columns, expected 6 (X Y Z R G B)", depth_path, cloud.cols));
+  f.points = static_cast<int>(cloud.rows);
   // Back to our camera frame, then through K; keep the nearest point per pixel.
   const Eigen::Matrix3d camera_from_room = f.room_from_camera.transpose();
   cv::Mat depth(f.rgb.rows, f.rgb.cols, CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
   for (int i = 0; i < f.points; ++i) {
-    const float* p = &cloud[static_cast<size_t>(i) * 6];
+    const double* p = &cloud.values[static_cast<size_t>(i) * 6];
     if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]))
       return Status::Corruption(
           fmt::format("{}: variable 'instance', point {}: not finite", depth_path, i + 1));

@@ -466,9 +466,9 @@ TEST(LayoutTest, BadPriorIsOverriddenWhenTheFloorIsVisible) {
   EXPECT_LT(Measure(*near, room, cam).gravity_deg, 1.5);
 
   // The same 20-degree prior with the override threshold raised above any floor: kept.
-  LayoutOptions stubborn;
-  stubborn.min_override_floor_fraction = 1.0;
-  auto kept = EstimateLayout(r.depth, k, stubborn, prior);
+  LayoutOptions floor_never_enough;
+  floor_never_enough.min_override_floor_fraction = 1.0;
+  auto kept = EstimateLayout(r.depth, k, floor_never_enough, prior);
   ASSERT_TRUE(kept.ok());
   EXPECT_EQ(kept->gravity_source, GravitySource::kPrior);
   EXPECT_LT(AngleDeg(kept->UpInCamera(), prior), 1e-9);
