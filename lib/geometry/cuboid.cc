@@ -89,6 +89,16 @@ double WrapAngleTwoPi(double radians) {
   return wrapped;
 }
 
+Cuboid MovedBy(const Cuboid& cuboid, const Eigen::Matrix3d& rotation,
+               const Eigen::Vector3d& translation) {
+  Cuboid out = cuboid;
+  out.centre = rotation * cuboid.centre + translation;
+  const Eigen::Vector3d heading =
+      rotation * Eigen::Vector3d(std::cos(cuboid.yaw), std::sin(cuboid.yaw), 0.0);
+  out.yaw = std::atan2(heading.y(), heading.x());
+  return out;
+}
+
 Cuboid Canonicalized(const Cuboid& cuboid) {
   constexpr double kQuarter = 0.5 * std::numbers::pi;
   const double wrapped = WrapAngleTwoPi(cuboid.yaw);

@@ -60,4 +60,10 @@ double WrapAngleTwoPi(double radians);
 // (up to the tie at yaw ~ pi/2, which wraps to 0).
 Cuboid Canonicalized(const Cuboid& cuboid);
 
+// The cuboid in another gravity-aligned frame, p' = rotation * p + translation: the centre
+// exactly, the yaw by the rotation's turn of the heading about the vertical (any tilt between
+// the two frames is dropped, as a gravity-aligned box cannot carry it).
+Cuboid MovedBy(const Cuboid& cuboid, const Eigen::Matrix3d& rotation,
+               const Eigen::Vector3d& translation = Eigen::Vector3d::Zero());
+
 }  // namespace hs

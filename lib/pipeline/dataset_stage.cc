@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "lib/io/frame_folder.h"
+#include "lib/pipeline/frame_data.h"
 #include "lib/io/nyu_mat.h"
 #include "lib/io/png.h"
 #include "lib/io/sunrgbd.h"
@@ -144,14 +145,11 @@ StatusOr<Source> SunSource(const DatasetConfig& config, const std::string& path)
     for (const SunBox& b : sun.boxes) {
       holiscene::GroundTruthObject* o = f.add_given_objects();
       o->set_raw_name(b.class_name);
-      auto* cub = o->mutable_cuboid();
-      cub->mutable_centre()->set_x(b.centre.x());
-      cub->mutable_centre()->set_y(b.centre.y());
-      cub->mutable_centre()->set_z(b.centre.z());
-      cub->mutable_size()->set_x(b.size.x());
-      cub->mutable_size()->set_y(b.size.y());
-      cub->mutable_size()->set_z(b.size.z());
-      cub->set_yaw(b.yaw);
+      Cuboid box;
+      box.centre = b.centre;
+      box.size = b.size;
+      box.yaw = b.yaw;
+      CuboidToProto(box, o->mutable_cuboid());
     }
     return f;
   };

@@ -196,20 +196,9 @@ StatusOr<GtFitEvaluation> EvaluateGtFit(const StageContext& context) {
         e.unmatched++;
         continue;
       }
-      const holiscene::Cuboid& c = found->second->cuboid();
-      Cuboid ours;
-      ours.centre = synth_from_ours * Eigen::Vector3d(c.centre().x(), c.centre().y(), c.centre().z()) +
-                    position;
-      ours.size = Eigen::Vector3d(c.size().x(), c.size().y(), c.size().z());
-      const Eigen::Vector3d heading =
-          synth_from_ours * Eigen::Vector3d(std::cos(c.yaw()), std::sin(c.yaw()), 0);
-      ours.yaw = std::atan2(heading.y(), heading.x());
-      Cuboid theirs;
-      theirs.centre = Eigen::Vector3d(t.cuboid().centre().x(), t.cuboid().centre().y(),
-                                      t.cuboid().centre().z());
-      theirs.size = Eigen::Vector3d(t.cuboid().size().x(), t.cuboid().size().y(),
-                                    t.cuboid().size().z());
-      theirs.yaw = t.cuboid().yaw();
+      const Cuboid ours =
+          MovedBy(CuboidFromProto(found->second->cuboid()), synth_from_ours, position);
+      const Cuboid theirs = CuboidFromProto(t.cuboid());
       ious.push_back(IoU3d(ours, theirs));
       if (!found->second->truncated()) untruncated.push_back(ious.back());
       spdlog::debug("gt-fit {} {} ({},{}): IoU {:.3f}; fitted c=({:.2f},{:.2f},{:.2f}) s=({:.2f},{:.2f},{:.2f}) yaw {:.1f}; true c=({:.2f},{:.2f},{:.2f}) s=({:.2f},{:.2f},{:.2f}) yaw {:.1f}",

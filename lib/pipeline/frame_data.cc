@@ -45,6 +45,24 @@ StatusOr<cv::Mat> RgbOf(const holiscene::Frame& frame) {
   return DecodePng(frame.rgb_png(), PixelKind::kRgb8, fmt::format("frame {} rgb", frame.id()));
 }
 
+Cuboid CuboidFromProto(const holiscene::Cuboid& c) {
+  Cuboid out;
+  out.centre = {c.centre().x(), c.centre().y(), c.centre().z()};
+  out.size = {c.size().x(), c.size().y(), c.size().z()};
+  out.yaw = c.yaw();
+  return out;
+}
+
+void CuboidToProto(const Cuboid& c, holiscene::Cuboid* out) {
+  out->mutable_centre()->set_x(c.centre.x());
+  out->mutable_centre()->set_y(c.centre.y());
+  out->mutable_centre()->set_z(c.centre.z());
+  out->mutable_size()->set_x(c.size.x());
+  out->mutable_size()->set_y(c.size.y());
+  out->mutable_size()->set_z(c.size.z());
+  out->set_yaw(c.yaw);
+}
+
 Eigen::Matrix3d ToMatrix(const holiscene::Rotation3& r) {
   Eigen::Matrix3d m = Eigen::Matrix3d::Identity();
   if (r.m_size() == 9)

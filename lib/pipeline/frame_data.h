@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 
 #include "lib/core/status.h"
+#include "lib/geometry/cuboid.h"
 #include "lib/geometry/point_cloud.h"
 #include "lib/store/artifact_store.h"
 #include "lib/store/stage_key.h"
@@ -31,6 +32,9 @@ StatusOr<cv::Mat> RgbOf(const holiscene::Frame& frame);
 // NYU / synthetic accelData read as the accelerometer's reaction to gravity (pointing up) in
 // the camera frame (x right, y down, z forward).
 std::optional<Eigen::Vector3d> UpPriorOf(const holiscene::Frame& frame);
+
+Cuboid CuboidFromProto(const holiscene::Cuboid& c);
+void CuboidToProto(const Cuboid& c, holiscene::Cuboid* out);
 
 Eigen::Matrix3d ToMatrix(const holiscene::Rotation3& r);
 void FromMatrix(const Eigen::Matrix3d& m, holiscene::Rotation3* r);

@@ -39,31 +39,6 @@ StatusOr<Inputs> ResolveInputs(const StageContext& context) {
   return in;
 }
 
-void SetCuboid(const Cuboid& c, holiscene::Cuboid* out) {
-  out->mutable_centre()->set_x(c.centre.x());
-  out->mutable_centre()->set_y(c.centre.y());
-  out->mutable_centre()->set_z(c.centre.z());
-  out->mutable_size()->set_x(c.size.x());
-  out->mutable_size()->set_y(c.size.y());
-  out->mutable_size()->set_z(c.size.z());
-  out->set_yaw(c.yaw);
-}
-
-// A box given in another gravity-aligned frame, moved by `room_from_source`: the centre exactly,
-// the yaw by the rotation's turn about the vertical (the frames' small tilt difference is lost).
-void MoveGivenBox(const holiscene::Cuboid& in, const Eigen::Matrix3d& room_from_source,
-                  holiscene::Cuboid* out) {
-  *out = in;
-  const Eigen::Vector3d c = room_from_source * Eigen::Vector3d(in.centre().x(), in.centre().y(),
-                                                               in.centre().z());
-  out->mutable_centre()->set_x(c.x());
-  out->mutable_centre()->set_y(c.y());
-  out->mutable_centre()->set_z(c.z());
-  const Eigen::Vector3d heading =
-      room_from_source * Eigen::Vector3d(std::cos(in.yaw()), std::sin(in.yaw()), 0);
-  out->set_yaw(std::atan2(heading.y(), heading.x()));
-}
-
 // Extends `box` to each wall its side faces within `snap` metres, when the side is square to
 // the wall: what stands against a wall is seen from the front only.
 void ExtendToWalls(const holiscene::RoomLayout& layout, double snap, Cuboid* box) {
@@ -180,7 +155,8 @@ StatusOr<StageRunSummary> RunGtCuboidsStage(const StageContext& context) {
             *o = given;
             o->set_class_id(id);
             o->set_class_name(class_map.ClassName(id));
-            MoveGivenBox(given.cuboid(), room_from_source, o->mutable_cuboid());
+            CuboidToProto(MovedBy(CuboidFromProto(given.cuboid()), room_from_source),
+                          o->mutable_cuboid());
             o->set_fit_inliers(1);
           }
           return std::unique_ptr<google::protobuf::Message>(std::move(truth));
@@ -267,7 +243,7 @@ StatusOr<StageRunSummary> RunGtCuboidsStage(const StageContext& context) {
             }
           }
           if (config.wall_snap_m() > 0) ExtendToWalls(layout, config.wall_snap_m(), &box);
-          SetCuboid(box, o->mutable_cuboid());
+          CuboidToProto(box, o->mutable_cuboid());
           o->set_fit_inliers(static_cast<float>(fitted->inside_fraction));
           if (fitted->inside_fraction < config.min_inside_fraction() ||
               fitted->cuboid.size.maxCoeff() > config.max_side_m())

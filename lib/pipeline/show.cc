@@ -15,14 +15,6 @@
 namespace hs {
 namespace {
 
-Cuboid FromProto(const holiscene::Cuboid& c) {
-  Cuboid out;
-  out.centre = {c.centre().x(), c.centre().y(), c.centre().z()};
-  out.size = {c.size().x(), c.size().y(), c.size().z()};
-  out.yaw = c.yaw();
-  return out;
-}
-
 // The 12 edges of Cuboid::Corners(): bottom ring, top ring, verticals.
 constexpr int kEdges[12][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 5}, {5, 6},
                                {6, 7}, {7, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
@@ -114,7 +106,7 @@ StatusOr<cv::Mat> RenderFrameView(const StageContext& context, const std::string
     for (const auto& o : objects) {
       if (!o.has_cuboid()) continue;
       const std::string name = o.ignored() ? o.class_name() + " (ignored)" : o.class_name();
-      DrawWireframe(left, FromProto(o.cuboid()), camera_from_room, k,
+      DrawWireframe(left, CuboidFromProto(o.cuboid()), camera_from_room, k,
                     o.ignored() ? cv::Scalar(128, 128, 128) : ClassColor(o.class_id()), name);
     }
     // Top view: the points' footprint, walls, boxes, camera, at a scale fitting 8 m x 8 m.
@@ -143,7 +135,7 @@ StatusOr<cv::Mat> RenderFrameView(const StageContext& context, const std::string
     }
     for (const auto& o : objects) {
       if (!o.has_cuboid()) continue;
-      const auto footprint = FromProto(o.cuboid()).Footprint();
+      const auto footprint = CuboidFromProto(o.cuboid()).Footprint();
       std::vector<cv::Point> poly;
       for (const auto& c : footprint) poly.push_back(to_top(c.x(), c.y()));
       const cv::Scalar color = o.ignored() ? cv::Scalar(128, 128, 128) : ClassColor(o.class_id());
