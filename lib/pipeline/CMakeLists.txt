@@ -1,5 +1,6 @@
 add_library(hs_pipeline STATIC
   experiment.cc
+  stage_context.cc
   cache_admin.cc
   dataset_stage.cc
   frame_data.cc

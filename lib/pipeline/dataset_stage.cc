@@ -7,6 +7,7 @@
 
 #include "lib/io/frame_folder.h"
 #include "lib/pipeline/frame_data.h"
+#include "lib/pipeline/stage_context.h"
 #include "lib/io/nyu_mat.h"
 #include "lib/io/png.h"
 #include "lib/io/sunrgbd.h"
@@ -32,12 +33,6 @@ struct Source {
   std::function<StatusOr<holiscene::Frame>(const std::string& item)> read;
   std::shared_ptr<void> keep_alive;  // reader state the `read` function uses
 };
-
-std::string Resolve(const std::string& path, const std::string& base) {
-  fs::path p(path);
-  if (p.is_relative()) p = fs::path(base) / p;
-  return p.lexically_normal().string();
-}
 
 Status AddToSplit(const DatasetConfig& config, const std::string& item, holiscene::Split* split) {
   if (config.folder_split() == "train") split->add_train(item);
@@ -163,7 +158,7 @@ StatusOr<Source> NyuSource(const DatasetConfig& config, const std::string& path,
   const std::string splits_path =
       config.splits_path().empty()
           ? (fs::path(path).parent_path() / "splits.mat").string()
-          : Resolve(config.splits_path(), experiment_dir);
+          : ResolvePath(config.splits_path(), experiment_dir);
   HS_ASSIGN_OR_RETURN(NyuSplits splits, ReadNyuSplits(splits_path, shared->num_frames()));
   int frames = shared->num_frames();
   if (config.max_frames() > 0) frames = std::min(frames, config.max_frames());
@@ -222,7 +217,7 @@ struct OpenedSource {
 StatusOr<OpenedSource> OpenSource(const DatasetConfig& config, const std::string& experiment_dir) {
   if (config.path().empty())
     return Status::InvalidArgument("dataset.path: not set (the folder or file to import)");
-  const std::string path = Resolve(config.path(), experiment_dir);
+  const std::string path = ResolvePath(config.path(), experiment_dir);
   OpenedSource opened;
   switch (config.source()) {
     case DatasetConfig::FOLDER: {

@@ -17,9 +17,10 @@ Intrinsics IntrinsicsOf(const holiscene::Frame& frame) {
   return k;
 }
 
-StatusOr<DepthImage> DepthOf(const holiscene::Frame& frame) {
-  HS_ASSIGN_OR_RETURN(cv::Mat mm, DecodePng(frame.depth_png(), PixelKind::kGray16,
-                                            fmt::format("frame {} depth", frame.id())));
+namespace {
+// A uint16 millimetre PNG as metres.
+StatusOr<DepthImage> DepthFromPng(const std::string& png, const std::string& what) {
+  HS_ASSIGN_OR_RETURN(cv::Mat mm, DecodePng(png, PixelKind::kGray16, what));
   DepthImage d;
   d.width = mm.cols;
   d.height = mm.rows;
@@ -28,6 +29,18 @@ StatusOr<DepthImage> DepthOf(const holiscene::Frame& frame) {
     for (int u = 0; u < mm.cols; ++u)
       d.depth[static_cast<size_t>(v) * mm.cols + u] = mm.at<uint16_t>(v, u) * 0.001f;
   return d;
+}
+}  // namespace
+
+StatusOr<DepthImage> DepthOf(const holiscene::Frame& frame) {
+  return DepthFromPng(frame.depth_png(), fmt::format("frame {} depth", frame.id()));
+}
+
+StatusOr<std::optional<DepthImage>> RawDepthOf(const holiscene::Frame& frame) {
+  if (frame.raw_depth_png().empty()) return std::optional<DepthImage>();
+  HS_ASSIGN_OR_RETURN(DepthImage d,
+                      DepthFromPng(frame.raw_depth_png(), fmt::format("frame {} raw depth", frame.id())));
+  return std::optional<DepthImage>(std::move(d));
 }
 
 StatusOr<cv::Mat> LabelsOf(const holiscene::Frame& frame) {

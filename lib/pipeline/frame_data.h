@@ -23,6 +23,8 @@ namespace hs {
 Intrinsics IntrinsicsOf(const holiscene::Frame& frame);
 // The filled depth (depth_png) in metres; 0 = none.
 StatusOr<DepthImage> DepthOf(const holiscene::Frame& frame);
+// The measured depth (raw_depth_png) in metres, 0 = none; nullopt when the frame has none.
+StatusOr<std::optional<DepthImage>> RawDepthOf(const holiscene::Frame& frame);
 // labels_png / instances_png as CV_16UC1; an empty Mat when the frame has none.
 StatusOr<cv::Mat> LabelsOf(const holiscene::Frame& frame);
 StatusOr<cv::Mat> InstancesOf(const holiscene::Frame& frame);

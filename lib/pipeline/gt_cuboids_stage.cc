@@ -168,14 +168,7 @@ StatusOr<StageRunSummary> RunGtCuboidsStage(const StageContext& context) {
         HS_ASSIGN_OR_RETURN(DepthImage depth, DepthOf(frame));
         // Points come only from pixels the sensor measured (the raw depth, where the source has
         // one): filled depth smears thin objects into what is behind them.
-        std::optional<DepthImage> measured;
-        if (!frame.raw_depth_png().empty()) {
-          holiscene::Frame raw_frame;
-          raw_frame.set_id(frame.id());
-          raw_frame.set_depth_png(frame.raw_depth_png());
-          HS_ASSIGN_OR_RETURN(DepthImage r, DepthOf(raw_frame));
-          measured = std::move(r);
-        }
+        HS_ASSIGN_OR_RETURN(std::optional<DepthImage> measured, RawDepthOf(frame));
         const Intrinsics k = IntrinsicsOf(frame);
         HS_ASSIGN_OR_RETURN(OrientedPointCloud oriented,
                             ComputeOrientedPoints(depth, k, normal_options));

@@ -11,12 +11,6 @@
 
 namespace hs {
 
-std::string ResolveExperimentPath(const StageContext& context, const std::string& path) {
-  std::filesystem::path p(path);
-  if (p.is_relative()) p = std::filesystem::path(context.experiment_dir) / p;
-  return p.lexically_normal().string();
-}
-
 LayoutOptions LayoutOptionsFrom(const holiscene::LayoutConfig& config) {
   LayoutOptions o;
   o.normals.stride = config.stride();

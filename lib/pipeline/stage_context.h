@@ -17,7 +17,9 @@ struct StageContext {
   RunnerOptions runner;
 };
 
-// `path` made absolute against the experiment's directory.
+// `path` as given when absolute, else joined to `base` (lexically normalised).
+std::string ResolvePath(const std::string& path, const std::string& base);
+// `path` resolved against the experiment's directory.
 std::string ResolveExperimentPath(const StageContext& context, const std::string& path);
 
 }  // namespace hs
