@@ -10,7 +10,6 @@
 #include <string>
 #include <vector>
 
-#include "lib/core/hash.h"
 #include "lib/core/status.h"
 #include "schemas/dataset.pb.h"
 #include "schemas/geometry.pb.h"
@@ -43,12 +42,6 @@ StatusOr<holiscene::CameraIntrinsics> ReadIntrinsicsFile(const std::string& path
 StatusOr<holiscene::Frame> ReadFolderFrame(const FolderFrameFiles& files,
                                            const holiscene::CameraIntrinsics& intrinsics);
 
-// A fingerprint of the files' names, sizes and contents (XXH3-128), in order. Files up to
-// kFullHashBytes are hashed whole; larger ones (a 6 GB NYU .mat) by their size, their first and
-// last MiB and 256 evenly spaced 64 KiB blocks, so that computing an importer's key (which every
-// later stage does) costs milliseconds, not a pass over the file. An edit that keeps the size
-// and touches no sampled block would go unnoticed: re-import with `hs-cache rm dataset/`.
-inline constexpr uint64_t kFullHashBytes = uint64_t{256} << 20;
-StatusOr<Hash128> FingerprintFiles(const std::vector<std::string>& paths);
+
 
 }  // namespace hs

@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include "lib/io/fingerprint.h"
 #include "lib/io/frame_folder.h"
 #include "lib/pipeline/frame_data.h"
 #include "lib/pipeline/stage_context.h"

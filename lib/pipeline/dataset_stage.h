@@ -3,7 +3,7 @@
 // Items: one holiscene.Frame per frame, plus "@split" (holiscene.Split) and "@labels"
 // (holiscene.LabelNames) written with the last frame. Frame ids: a folder's NAME, a SUN RGB-D
 // file stem, or NYU's 1-based index zero-padded to six digits ("000001"). The key covers the
-// dataset section and a fingerprint of the source files' contents (frame_folder.h), so moving a
+// dataset section and a fingerprint of the source files' contents (lib/io/fingerprint.h), so moving a
 // dataset keeps the cache and editing a file invalidates it.
 #pragma once
 
