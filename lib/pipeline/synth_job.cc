@@ -21,11 +21,15 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The stamp: the canonical config and, on its first line, the hash the rerun check compares.
+// Bumped when the generator's output changes for the same config, so that old data is remade.
+constexpr int kSynthCodeVersion = 1;
+
+// The stamp: the canonical config and, on its first line, the hash the rerun check compares
+// (config and generator version).
 std::string Stamp(const holiscene::SynthConfig& config) {
   const std::string text = CanonicalText(config);
   Hasher h;
-  h.AddString("holiscene-synth-v1").AddString(text);
+  h.AddString("holiscene-synth-v1").AddI64(kSynthCodeVersion).AddString(text);
   return fmt::format("# holiscene synth {}\n{}", h.Finish().ToHex(), text);
 }
 
