@@ -1,3 +1,7 @@
-add_executable(eval_test stats_test.cc)
+set(HS_EVAL_TESTS stats_test.cc)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/boundary_benchmark_test.cc)
+  list(APPEND HS_EVAL_TESTS boundary_benchmark_test.cc)
+endif()
+add_executable(eval_test ${HS_EVAL_TESTS})
 target_link_libraries(eval_test PRIVATE hs_eval GTest::gtest_main)
 gtest_discover_tests(eval_test)

@@ -1,0 +1,15 @@
+# boundary_test: oriented gradients, channels, the spectral cue, baselines and gPb.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(HS_BOUNDARY_TESTS)
+foreach(source channels_test.cc oriented_gradient_test.cc spectral_test.cc baselines_test.cc gpb_test.cc)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${source})
+    list(APPEND HS_BOUNDARY_TESTS ${source})
+  endif()
+endforeach()
+if(HS_BOUNDARY_TESTS AND TARGET hs_boundary)
+  add_executable(boundary_test ${HS_BOUNDARY_TESTS})
+  target_link_libraries(boundary_test PRIVATE hs_boundary GTest::gtest_main)
+  gtest_discover_tests(boundary_test)
+endif()
