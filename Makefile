@@ -4,7 +4,6 @@
 #   make test    build, then run every test (output shown on failure)
 #   make bench   build, then run the benchmarks (store, hashing, whole-stage timings)
 #   make demo    run the main job on the built-in data (see README)
-#   make format  clang-format every C++ source
 #   make clean   remove build/ (the cache and out/ are kept)
 
 BUILD_DIR  ?= build
@@ -25,9 +24,8 @@ DEB_PACKAGES := \
   libmatio-dev libhdf5-dev \
   nlohmann-json3-dev \
   libgtest-dev libgmock-dev libbenchmark-dev \
-  clang-format
 
-.PHONY: all deps build test bench demo nyu-like real-frames real-sunrgbd format clean configure
+.PHONY: all deps build test bench demo nyu-like real-frames real-sunrgbd clean configure
 
 all: build
 
@@ -66,9 +64,6 @@ real-frames: build
 	HS_CACHE=$(CACHE) SHOW="nyu0001 nyu0002 nyu0009" experiments/run.sh $@ $(BUILD_DIR)
 real-sunrgbd: build
 	HS_CACHE=$(CACHE) SHOW="000001 000002" experiments/run.sh $@ $(BUILD_DIR)
-
-format: deps
-	find cmd lib tests bench -name '*.h' -o -name '*.cc' | xargs clang-format -i
 
 clean:
 	rm -rf $(BUILD_DIR)

@@ -8,68 +8,57 @@
 
 namespace hs::cmd {
 
-void AddCommonFlags(CLI::App &app, CommonFlags *flags) {
+void AddCommonFlags(CLI::App& app, CommonFlags* flags) {
   app.add_option("--cache", flags->cache,
                  "artifact store directory (default: $HS_CACHE, else ./cache)");
   app.add_option("--map-size", flags->map_size_gib,
                  "store map size in GiB, a sparse upper bound (default 64)")
       ->check(CLI::Range(0.001, 16384.0));
-  app.add_flag_callback(
-      "-v,--verbose", [flags] { flags->verbosity = 2; }, "debug logging");
-  app.add_flag_callback(
-      "-q,--quiet", [flags] { flags->verbosity = 0; }, "warnings only");
+  app.add_flag_callback("-v,--verbose", [flags] { flags->verbosity = 2; }, "debug logging");
+  app.add_flag_callback("-q,--quiet", [flags] { flags->verbosity = 0; }, "warnings only");
 }
 
-int ExitCodeFor(const Status &status) {
-  if (status.ok())
-    return 0;
-  if (status.code() == StatusCode::kInvalidArgument)
-    return 2;
+int ExitCodeFor(const Status& status) {
+  if (status.ok()) return 0;
+  if (status.code() == StatusCode::kInvalidArgument) return 2;
   return 1;
 }
 
-int Report(const std::string &program, const Status &status) {
-  if (status.ok())
-    return 0;
-  std::fprintf(stderr, "%s: error: %s\n", program.c_str(),
-               status.message().c_str());
+int Report(const std::string& program, const Status& status) {
+  if (status.ok()) return 0;
+  std::fprintf(stderr, "%s: error: %s\n", program.c_str(), status.message().c_str());
   return ExitCodeFor(status);
 }
 
-StatusOr<std::unique_ptr<ExperimentSession>>
-OpenExperiment(const CLI::App &app, const CommonFlags &flags,
-               const std::string &experiment_path, bool create, int threads) {
+StatusOr<std::unique_ptr<ExperimentSession>> OpenExperiment(const CLI::App& app,
+                                                            const CommonFlags& flags,
+                                                            const std::string& experiment_path,
+                                                            bool create, int threads) {
   auto session = std::make_unique<ExperimentSession>();
   HS_ASSIGN_OR_RETURN(session->experiment, LoadExperiment(experiment_path));
   EnvironmentOptions options = StoreOptionsFrom(session->experiment);
   options.create = create;
   if (app.count("--map-size") > 0)
-    options.map_size =
-        static_cast<uint64_t>(std::llround(flags.map_size_gib * 1073741824.0));
-  HS_ASSIGN_OR_RETURN(
-      session->store,
-      ArtifactStore::Open(ResolveCacheDir(flags.cache), options));
-  StageContext &c = session->context;
+    options.map_size = static_cast<uint64_t>(std::llround(flags.map_size_gib * 1073741824.0));
+  HS_ASSIGN_OR_RETURN(session->store, ArtifactStore::Open(ResolveCacheDir(flags.cache), options));
+  StageContext& c = session->context;
   c.store = session->store.get();
   c.experiment = &session->experiment;
-  const std::string dir =
-      std::filesystem::path(experiment_path).parent_path().string();
+  const std::string dir = std::filesystem::path(experiment_path).parent_path().string();
   c.experiment_dir = dir.empty() ? "." : dir;
   c.runner = RunnerOptionsFrom(session->experiment);
-  if (threads >= 0)
-    c.runner.threads = threads;
+  if (threads >= 0) c.runner.threads = threads;
   return session;
 }
 
-void PrintStageSummary(const StageRunSummary &summary, const char *unit) {
+void PrintStageSummary(const StageRunSummary& summary, const char* unit) {
   if (summary.cache_hit)
     std::printf("%s: cache hit (%lld %s)\n", summary.key.ToString().c_str(),
                 static_cast<long long>(summary.skipped), unit);
   else
     std::printf("%s: %lld %s computed, %lld already there, %.2f s\n",
-                summary.key.ToString().c_str(),
-                static_cast<long long>(summary.computed), unit,
+                summary.key.ToString().c_str(), static_cast<long long>(summary.computed), unit,
                 static_cast<long long>(summary.skipped), summary.seconds);
 }
 
-} // namespace hs::cmd
+}  // namespace hs::cmd

@@ -1,6 +1,5 @@
-// What every executable shares: the --cache / --verbose flags and turning a
-// Status into one line on stderr and an exit code. Only cmd/ exits; libraries
-// return Status.
+// What every executable shares: the --cache / --verbose flags and turning a Status into one
+// line on stderr and an exit code. Only cmd/ exits; libraries return Status.
 #pragma once
 
 #include <string>
@@ -13,42 +12,36 @@
 namespace hs::cmd {
 
 struct CommonFlags {
-  std::string cache; // --cache DIR; empty = $HS_CACHE or ./cache
-  int verbosity = 1; // -v / -q
+  std::string cache;       // --cache DIR; empty = $HS_CACHE or ./cache
+  int verbosity = 1;       // -v / -q
   double map_size_gib = 64;
 };
 
 // Adds --cache, --map-size, -v/--verbose and -q/--quiet to `app`.
-void AddCommonFlags(CLI::App &app, CommonFlags *flags);
+void AddCommonFlags(CLI::App& app, CommonFlags* flags);
 
-// Prints "PROGRAM: error: MESSAGE" and returns the exit code for the status (0
-// when OK).
-int Report(const std::string &program, const Status &status);
+// Prints "PROGRAM: error: MESSAGE" and returns the exit code for the status (0 when OK).
+int Report(const std::string& program, const Status& status);
 
 // Exit codes: 0 success, 1 failure of the work, 2 bad usage or config.
-int ExitCodeFor(const Status &status);
+int ExitCodeFor(const Status& status);
 
-// An experiment loaded and its store opened, ready for a stage or an
-// evaluation.
+// An experiment loaded and its store opened, ready for a stage or an evaluation.
 struct ExperimentSession {
   holiscene::ExperimentConfig experiment;
   std::unique_ptr<ArtifactStore> store;
-  StageContext context; // points into this session: keep the session alive
-                        // while using it
+  StageContext context;  // points into this session: keep the session alive while using it
 };
 
-// Loads `experiment_path`, opens the store (--cache, --map-size over the
-// experiment's store section; `create` = false for read-only tools, which then
-// fail on a missing store) and fills the context (experiment directory, runner
-// options; `threads` >= 0 overrides runtime.threads).
-StatusOr<std::unique_ptr<ExperimentSession>>
-OpenExperiment(const CLI::App &app, const CommonFlags &flags,
-               const std::string &experiment_path, bool create,
-               int threads = -1);
+// Loads `experiment_path`, opens the store (--cache, --map-size over the experiment's store
+// section; `create` = false for read-only tools, which then fail on a missing store) and fills
+// the context (experiment directory, runner options; `threads` >= 0 overrides runtime.threads).
+StatusOr<std::unique_ptr<ExperimentSession>> OpenExperiment(const CLI::App& app,
+                                                            const CommonFlags& flags,
+                                                            const std::string& experiment_path,
+                                                            bool create, int threads = -1);
 
-// "layout/<key>: 120 frames computed, 0 already there, 3.10 s" or "...: cache
-// hit (120 frames)".
-void PrintStageSummary(const StageRunSummary &summary,
-                       const char *unit = "frames");
+// "layout/<key>: 120 frames computed, 0 already there, 3.10 s" or "...: cache hit (120 frames)".
+void PrintStageSummary(const StageRunSummary& summary, const char* unit = "frames");
 
-} // namespace hs::cmd
+}  // namespace hs::cmd

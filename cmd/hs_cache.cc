@@ -14,124 +14,94 @@ namespace {
 
 constexpr char kProgram[] = "hs-cache";
 
-std::string StateOf(const hs::StageListing &l) {
-  if (!l.has_manifest)
-    return "no-manifest";
+std::string StateOf(const hs::StageListing& l) {
+  if (!l.has_manifest) return "no-manifest";
   return l.manifest.complete() ? "complete" : "incomplete";
 }
 
-int Ls(hs::ArtifactStore &store, const std::string &prefix) {
+int Ls(hs::ArtifactStore& store, const std::string& prefix) {
   auto listing = hs::ListStages(store, prefix);
-  if (!listing.ok())
-    return hs::cmd::Report(kProgram, listing.status());
-  std::printf("%-14s %-32s %8s %10s %-11s %9s\n", "STAGE", "KEY", "ITEMS",
-              "SIZE", "STATE", "WALL_S");
-  for (const hs::StageListing &l : *listing) {
+  if (!listing.ok()) return hs::cmd::Report(kProgram, listing.status());
+  std::printf("%-14s %-32s %8s %10s %-11s %9s\n", "STAGE", "KEY", "ITEMS", "SIZE", "STATE",
+              "WALL_S");
+  for (const hs::StageListing& l : *listing) {
     const std::string items =
-        l.has_manifest
-            ? fmt::format("{}/{}", l.items, l.manifest.items_expected())
-            : std::to_string(l.items);
-    std::printf("%-14s %-32s %8s %10s %-11s %9.2f\n", l.stage.c_str(),
-                l.hex.c_str(), items.c_str(), hs::FormatBytes(l.bytes).c_str(),
-                StateOf(l).c_str(),
+        l.has_manifest ? fmt::format("{}/{}", l.items, l.manifest.items_expected())
+                       : std::to_string(l.items);
+    std::printf("%-14s %-32s %8s %10s %-11s %9.2f\n", l.stage.c_str(), l.hex.c_str(),
+                items.c_str(), hs::FormatBytes(l.bytes).c_str(), StateOf(l).c_str(),
                 l.has_manifest ? l.manifest.wall_seconds() : 0.0);
   }
-  if (listing->empty())
-    std::printf("(no stages%s)\n", prefix.empty() ? "" : " under that prefix");
+  if (listing->empty()) std::printf("(no stages%s)\n", prefix.empty() ? "" : " under that prefix");
   return 0;
 }
 
-int Verify(hs::ArtifactStore &store) {
+int Verify(hs::ArtifactStore& store) {
   auto report = hs::VerifyStore(store);
-  if (!report.ok())
-    return hs::cmd::Report(kProgram, report.status());
-  for (const std::string &bad : report->bad)
-    std::printf("BAD %s\n", bad.c_str());
-  std::printf("%lld values (%s) in %lld stages: %s\n",
-              static_cast<long long>(report->values),
-              hs::FormatBytes(report->bytes).c_str(),
-              static_cast<long long>(report->stages),
-              report->bad.empty()
-                  ? "all good"
-                  : fmt::format("{} bad", report->bad.size()).c_str());
+  if (!report.ok()) return hs::cmd::Report(kProgram, report.status());
+  for (const std::string& bad : report->bad) std::printf("BAD %s\n", bad.c_str());
+  std::printf("%lld values (%s) in %lld stages: %s\n", static_cast<long long>(report->values),
+              hs::FormatBytes(report->bytes).c_str(), static_cast<long long>(report->stages),
+              report->bad.empty() ? "all good" : fmt::format("{} bad", report->bad.size()).c_str());
   return report->bad.empty() ? 0 : 1;
 }
 
-} // namespace
+}  // namespace
 
-int main(int argc, char **argv) {
+int main(int argc, char** argv) {
   CLI::App app{
-      "hs-cache: inspect and maintain the holiscene artifact store (an LMDB "
-      "directory).\n"
-      "Keys are <stage>/<32 hex>/<item>; each stage's manifest is "
-      "<stage>/<hex>/@manifest.\n"
+      "hs-cache: inspect and maintain the holiscene artifact store (an LMDB directory).\n"
+      "Keys are <stage>/<32 hex>/<item>; each stage's manifest is <stage>/<hex>/@manifest.\n"
       "Examples:\n"
-      "  hs-cache ls                      stages, keys, item counts, complete "
-      "or not, size\n"
-      "  hs-cache show layout/<hex>       a stage's manifest (config text, "
-      "inputs, counts)\n"
+      "  hs-cache ls                      stages, keys, item counts, complete or not, size\n"
+      "  hs-cache show layout/<hex>       a stage's manifest (config text, inputs, counts)\n"
       "  hs-cache show layout/<hex>/000001  one value as text\n"
-      "  hs-cache verify                  check every value's envelope; exit 1 "
-      "if any is bad\n"
+      "  hs-cache verify                  check every value's envelope; exit 1 if any is bad\n"
       "  hs-cache rm layout/              delete everything under a prefix\n"
       "  hs-cache stats                   map size, usage, entries",
       "hs-cache"};
   app.require_subcommand(1);
-  app.fallthrough(); // global flags may follow the subcommand
+  app.fallthrough();  // global flags may follow the subcommand
   hs::cmd::CommonFlags flags;
   hs::cmd::AddCommonFlags(app, &flags);
 
   std::string prefix, key;
-  auto *ls =
-      app.add_subcommand("ls", "list stages (optionally under a key prefix)");
+  auto* ls = app.add_subcommand("ls", "list stages (optionally under a key prefix)");
   ls->add_option("prefix", prefix, "key prefix, e.g. layout/");
-  auto *show = app.add_subcommand(
-      "show", "print a stage's manifest or one value as text");
-  show->add_option("key", key, "<stage>/<hex> or <stage>/<hex>/<item>")
+  auto* show = app.add_subcommand("show", "print a stage's manifest or one value as text");
+  show->add_option("key", key, "<stage>/<hex> or <stage>/<hex>/<item>")->required();
+  auto* verify = app.add_subcommand("verify", "read every value and check it; exit 1 if any is bad");
+  auto* rm = app.add_subcommand("rm", "delete every key under a prefix");
+  rm->add_option("prefix", prefix, "key prefix (non-empty), e.g. layout/ or layout/<hex>")
       ->required();
-  auto *verify = app.add_subcommand(
-      "verify", "read every value and check it; exit 1 if any is bad");
-  auto *rm = app.add_subcommand("rm", "delete every key under a prefix");
-  rm->add_option("prefix", prefix,
-                 "key prefix (non-empty), e.g. layout/ or layout/<hex>")
-      ->required();
-  auto *stats = app.add_subcommand("stats", "store size, usage and counts");
+  auto* stats = app.add_subcommand("stats", "store size, usage and counts");
 
   CLI11_PARSE(app, argc, argv);
   hs::InitLogging(flags.verbosity);
 
   hs::EnvironmentOptions options;
-  options.create = false; // inspecting never makes an empty store
-  options.map_size =
-      static_cast<uint64_t>(std::llround(flags.map_size_gib * 1073741824.0));
-  auto store =
-      hs::ArtifactStore::Open(hs::ResolveCacheDir(flags.cache), options);
-  if (!store.ok())
-    return hs::cmd::Report(kProgram, store.status());
+  options.create = false;  // inspecting never makes an empty store
+  options.map_size = static_cast<uint64_t>(std::llround(flags.map_size_gib * 1073741824.0));
+  auto store = hs::ArtifactStore::Open(hs::ResolveCacheDir(flags.cache), options);
+  if (!store.ok()) return hs::cmd::Report(kProgram, store.status());
 
-  if (*ls)
-    return Ls(**store, prefix);
-  if (*verify)
-    return Verify(**store);
+  if (*ls) return Ls(**store, prefix);
+  if (*verify) return Verify(**store);
   if (*show) {
     auto text = hs::ShowKey(**store, key);
-    if (!text.ok())
-      return hs::cmd::Report(kProgram, text.status());
+    if (!text.ok()) return hs::cmd::Report(kProgram, text.status());
     std::fputs(text->c_str(), stdout);
     return 0;
   }
   if (*rm) {
     auto removed = hs::RemovePrefix(**store, prefix);
-    if (!removed.ok())
-      return hs::cmd::Report(kProgram, removed.status());
-    std::printf("removed %lld keys under '%s'\n",
-                static_cast<long long>(*removed), prefix.c_str());
+    if (!removed.ok()) return hs::cmd::Report(kProgram, removed.status());
+    std::printf("removed %lld keys under '%s'\n", static_cast<long long>(*removed), prefix.c_str());
     return 0;
   }
   if (*stats) {
     auto text = hs::StoreStats(**store);
-    if (!text.ok())
-      return hs::cmd::Report(kProgram, text.status());
+    if (!text.ok()) return hs::cmd::Report(kProgram, text.status());
     std::fputs(text->c_str(), stdout);
     return 0;
   }

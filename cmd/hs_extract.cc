@@ -1,5 +1,4 @@
-// hs-extract: the per-frame feature stages of an experiment, one subcommand
-// each.
+// hs-extract: the per-frame feature stages of an experiment, one subcommand each.
 #include <cstdio>
 #include <functional>
 
@@ -8,47 +7,36 @@
 #include "lib/pipeline/gt_cuboids_stage.h"
 #include "lib/pipeline/layout_stage.h"
 
-int main(int argc, char **argv) {
+int main(int argc, char** argv) {
   constexpr char kProgram[] = "hs-extract";
   CLI::App app{
       "hs-extract: run one per-frame stage of an experiment into the store.\n"
       "  layout      gravity, floor and walls from the depth (reads: dataset)\n"
-      "  gt-cuboids  a ground-truth cuboid per annotated object (reads: "
-      "dataset, layout)\n"
+      "  gt-cuboids  a ground-truth cuboid per annotated object (reads: dataset, layout)\n"
       "Not built yet: boundaries, superpixels, proposals, features.\n"
       "Example:\n"
-      "  hs-extract layout --experiment experiments/demo/experiment.pbtxt "
-      "--cache cache",
+      "  hs-extract layout --experiment experiments/demo/experiment.pbtxt --cache cache",
       "hs-extract"};
   app.require_subcommand(1);
-  app.fallthrough(); // global flags may follow the subcommand
+  app.fallthrough();  // global flags may follow the subcommand
   hs::cmd::CommonFlags flags;
   hs::cmd::AddCommonFlags(app, &flags);
   std::string experiment_path;
   int threads = -1;
-  app.add_option("--experiment", experiment_path, "experiment.pbtxt")
-      ->required();
-  app.add_option("--threads", threads,
-                 "worker threads (default: runtime.threads, 0 = all cores)");
-  auto *layout =
-      app.add_subcommand("layout", "gravity, floor and walls per frame");
-  auto *gt = app.add_subcommand("gt-cuboids", "ground-truth cuboids per frame");
+  app.add_option("--experiment", experiment_path, "experiment.pbtxt")->required();
+  app.add_option("--threads", threads, "worker threads (default: runtime.threads, 0 = all cores)");
+  auto* layout = app.add_subcommand("layout", "gravity, floor and walls per frame");
+  auto* gt = app.add_subcommand("gt-cuboids", "ground-truth cuboids per frame");
   CLI11_PARSE(app, argc, argv);
   hs::InitLogging(flags.verbosity);
 
-  auto session = hs::cmd::OpenExperiment(app, flags, experiment_path,
-                                         /*create=*/true, threads);
-  if (!session.ok())
-    return hs::cmd::Report(kProgram, session.status());
-  std::function<hs::StatusOr<hs::StageRunSummary>(const hs::StageContext &)>
-      run;
-  if (*layout)
-    run = hs::RunLayoutStage;
-  if (*gt)
-    run = hs::RunGtCuboidsStage;
+  auto session = hs::cmd::OpenExperiment(app, flags, experiment_path, /*create=*/true, threads);
+  if (!session.ok()) return hs::cmd::Report(kProgram, session.status());
+  std::function<hs::StatusOr<hs::StageRunSummary>(const hs::StageContext&)> run;
+  if (*layout) run = hs::RunLayoutStage;
+  if (*gt) run = hs::RunGtCuboidsStage;
   auto summary = run((*session)->context);
-  if (!summary.ok())
-    return hs::cmd::Report(kProgram, summary.status());
+  if (!summary.ok()) return hs::cmd::Report(kProgram, summary.status());
   hs::cmd::PrintStageSummary(*summary);
   return 0;
 }

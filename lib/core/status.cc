@@ -4,27 +4,19 @@ namespace hs {
 
 std::string_view StatusCodeName(StatusCode code) {
   switch (code) {
-  case StatusCode::kOk:
-    return "OK";
-  case StatusCode::kInvalidArgument:
-    return "InvalidArgument";
-  case StatusCode::kNotFound:
-    return "NotFound";
-  case StatusCode::kCorruption:
-    return "Corruption";
-  case StatusCode::kIOError:
-    return "IOError";
-  case StatusCode::kFailedPrecondition:
-    return "FailedPrecondition";
-  case StatusCode::kInternal:
-    return "Internal";
+    case StatusCode::kOk: return "OK";
+    case StatusCode::kInvalidArgument: return "InvalidArgument";
+    case StatusCode::kNotFound: return "NotFound";
+    case StatusCode::kCorruption: return "Corruption";
+    case StatusCode::kIOError: return "IOError";
+    case StatusCode::kFailedPrecondition: return "FailedPrecondition";
+    case StatusCode::kInternal: return "Internal";
   }
   return "Unknown";
 }
 
 std::string Status::ToString() const {
-  if (ok())
-    return "OK";
+  if (ok()) return "OK";
   std::string out(StatusCodeName(code_));
   out += ": ";
   out += message_;
@@ -32,12 +24,11 @@ std::string Status::ToString() const {
 }
 
 Status Status::WithContext(std::string_view context) const {
-  if (ok())
-    return *this;
+  if (ok()) return *this;
   std::string m(context);
   m += ": ";
   m += message_;
   return Status(code_, std::move(m));
 }
 
-} // namespace hs
+}  // namespace hs

@@ -8,18 +8,16 @@
 namespace hs {
 
 double Quantile(std::vector<double> values, double q) {
-  if (values.empty())
-    return std::numeric_limits<double>::quiet_NaN();
+  if (values.empty()) return std::numeric_limits<double>::quiet_NaN();
   std::sort(values.begin(), values.end());
-  const double pos =
-      std::clamp(q, 0.0, 1.0) * static_cast<double>(values.size() - 1);
+  const double pos = std::clamp(q, 0.0, 1.0) * static_cast<double>(values.size() - 1);
   const size_t lo = static_cast<size_t>(std::floor(pos));
   const size_t hi = std::min(lo + 1, values.size() - 1);
   const double t = pos - static_cast<double>(lo);
   return values[lo] + t * (values[hi] - values[lo]);
 }
 
-SampleSummary Summarize(const std::vector<double> &values) {
+SampleSummary Summarize(const std::vector<double>& values) {
   SampleSummary s;
   s.count = static_cast<int>(values.size());
   if (values.empty()) {
@@ -36,4 +34,4 @@ SampleSummary Summarize(const std::vector<double> &values) {
   return s;
 }
 
-} // namespace hs
+}  // namespace hs

@@ -1,6 +1,5 @@
-// Summaries of a sample of errors or scores: median and percentiles by linear
-// interpolation between order statistics (the "type 7" definition of R and
-// NumPy). Thread-safety: pure.
+// Summaries of a sample of errors or scores: median and percentiles by linear interpolation
+// between order statistics (the "type 7" definition of R and NumPy). Thread-safety: pure.
 #pragma once
 
 #include <vector>
@@ -14,6 +13,6 @@ struct SampleSummary {
 
 // q in [0, 1]; NaN for an empty sample.
 double Quantile(std::vector<double> values, double q);
-SampleSummary Summarize(const std::vector<double> &values);
+SampleSummary Summarize(const std::vector<double>& values);
 
-} // namespace hs
+}  // namespace hs

@@ -14,14 +14,12 @@ namespace hs {
 namespace {
 namespace fs = std::filesystem;
 
-bool EndsWith(const std::string &s, const std::string &suffix) {
-  return s.size() >= suffix.size() &&
-         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+bool EndsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
-} // namespace
+}  // namespace
 
-StatusOr<holiscene::CameraIntrinsics>
-ReadIntrinsicsFile(const std::string &path) {
+StatusOr<holiscene::CameraIntrinsics> ReadIntrinsicsFile(const std::string& path) {
   std::string text;
   HS_RETURN_IF_ERROR(ReadFileToString(path, &text));
   std::istringstream lines(text);
@@ -30,21 +28,19 @@ ReadIntrinsicsFile(const std::string &path) {
   while (std::getline(lines, line)) {
     ++number;
     const size_t hash = line.find('#');
-    if (hash != std::string::npos)
-      line.resize(hash);
-    if (line.find_first_not_of(" \t\r") == std::string::npos)
-      continue;
+    if (hash != std::string::npos) line.resize(hash);
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
     std::istringstream fields(line);
     fields.imbue(std::locale::classic());
     double v[4];
-    for (double &x : v)
+    for (double& x : v)
       if (!(fields >> x))
-        return Status::InvalidArgument(fmt::format(
-            "{}:{}: expected four numbers \"fx fy cx cy\"", path, number));
+        return Status::InvalidArgument(
+            fmt::format("{}:{}: expected four numbers \"fx fy cx cy\"", path, number));
     std::string extra;
     if (fields >> extra)
-      return Status::InvalidArgument(fmt::format(
-          "{}:{}: unexpected '{}' after \"fx fy cx cy\"", path, number, extra));
+      return Status::InvalidArgument(
+          fmt::format("{}:{}: unexpected '{}' after \"fx fy cx cy\"", path, number, extra));
     if (!(v[0] > 0) || !(v[1] > 0))
       return Status::InvalidArgument(
           fmt::format("{}:{}: focal lengths must be positive", path, number));
@@ -55,44 +51,37 @@ ReadIntrinsicsFile(const std::string &path) {
     k.set_cy(v[3]);
     return k;
   }
-  return Status::InvalidArgument(
-      fmt::format("{}: no \"fx fy cx cy\" line", path));
+  return Status::InvalidArgument(fmt::format("{}: no \"fx fy cx cy\" line", path));
 }
 
-StatusOr<FrameFolder> ListFrameFolder(const std::string &dir) {
+StatusOr<FrameFolder> ListFrameFolder(const std::string& dir) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec))
     return Status::NotFound(fmt::format("{}: not a folder of frames", dir));
   std::vector<std::string> names;
-  for (const auto &entry : fs::directory_iterator(dir, ec))
-    names.push_back(entry.path().filename());
-  if (ec)
-    return Status::IOError(fmt::format("{}: {}", dir, ec.message()));
+  for (const auto& entry : fs::directory_iterator(dir, ec)) names.push_back(entry.path().filename());
+  if (ec) return Status::IOError(fmt::format("{}: {}", dir, ec.message()));
   std::sort(names.begin(), names.end());
   FrameFolder folder;
   folder.dir = dir;
-  std::map<std::string, std::vector<std::string>>
-      labels; // NAME -> label file names
-  for (const std::string &n : names) {
+  std::map<std::string, std::vector<std::string>> labels;  // NAME -> label file names
+  for (const std::string& n : names) {
     const size_t at = n.find("-label");
-    if (at != std::string::npos && EndsWith(n, ".png"))
-      labels[n.substr(0, at)].push_back(n);
+    if (at != std::string::npos && EndsWith(n, ".png")) labels[n.substr(0, at)].push_back(n);
   }
-  for (const std::string &n : names) {
-    if (!EndsWith(n, "-rgb.png"))
-      continue;
+  for (const std::string& n : names) {
+    if (!EndsWith(n, "-rgb.png")) continue;
     FolderFrameFiles f;
     f.name = n.substr(0, n.size() - std::string("-rgb.png").size());
     f.rgb = (fs::path(dir) / n).string();
     f.depth = (fs::path(dir) / (f.name + "-depth-mm.png")).string();
     if (!fs::exists(f.depth, ec))
-      return Status::InvalidArgument(fmt::format(
-          "{}: frame '{}' has no {}-depth-mm.png", f.rgb, f.name, f.name));
+      return Status::InvalidArgument(
+          fmt::format("{}: frame '{}' has no {}-depth-mm.png", f.rgb, f.name, f.name));
     if (auto it = labels.find(f.name); it != labels.end()) {
-      const std::string &label = it->second.front(); // the first in name order
+      const std::string& label = it->second.front();  // the first in name order
       f.label = (fs::path(dir) / label).string();
-      f.label_set =
-          label.substr(f.name.size() + 1, label.size() - f.name.size() - 5);
+      f.label_set = label.substr(f.name.size() + 1, label.size() - f.name.size() - 5);
     }
     folder.frames.push_back(std::move(f));
   }
@@ -100,40 +89,33 @@ StatusOr<FrameFolder> ListFrameFolder(const std::string &dir) {
     return Status::NotFound(fmt::format("{}: no NAME-rgb.png files", dir));
   const std::string intrinsics = (fs::path(dir) / "intrinsics.txt").string();
   if (fs::exists(intrinsics, ec)) {
-    HS_ASSIGN_OR_RETURN(holiscene::CameraIntrinsics k,
-                        ReadIntrinsicsFile(intrinsics));
+    HS_ASSIGN_OR_RETURN(holiscene::CameraIntrinsics k, ReadIntrinsicsFile(intrinsics));
     folder.intrinsics = k;
   }
   return folder;
 }
 
-StatusOr<holiscene::Frame>
-ReadFolderFrame(const FolderFrameFiles &files,
-                const holiscene::CameraIntrinsics &intrinsics) {
+StatusOr<holiscene::Frame> ReadFolderFrame(const FolderFrameFiles& files,
+                                           const holiscene::CameraIntrinsics& intrinsics) {
   holiscene::Frame frame;
   frame.set_id(files.name);
   frame.set_source("folder");
   frame.set_source_name(files.name);
   HS_RETURN_IF_ERROR(ReadFileToString(files.rgb, frame.mutable_rgb_png()));
-  HS_ASSIGN_OR_RETURN(cv::Mat rgb,
-                      DecodePng(frame.rgb_png(), PixelKind::kRgb8, files.rgb));
+  HS_ASSIGN_OR_RETURN(cv::Mat rgb, DecodePng(frame.rgb_png(), PixelKind::kRgb8, files.rgb));
   HS_RETURN_IF_ERROR(ReadFileToString(files.depth, frame.mutable_depth_png()));
-  HS_ASSIGN_OR_RETURN(
-      cv::Mat depth,
-      DecodePng(frame.depth_png(), PixelKind::kGray16, files.depth));
+  HS_ASSIGN_OR_RETURN(cv::Mat depth, DecodePng(frame.depth_png(), PixelKind::kGray16, files.depth));
   if (depth.size() != rgb.size())
     return Status::InvalidArgument(fmt::format(
-        "{}: frame '{}': depth is {}x{} but the RGB image is {}x{}",
-        files.depth, files.name, depth.cols, depth.rows, rgb.cols, rgb.rows));
+        "{}: frame '{}': depth is {}x{} but the RGB image is {}x{}", files.depth, files.name,
+        depth.cols, depth.rows, rgb.cols, rgb.rows));
   if (!files.label.empty()) {
-    HS_ASSIGN_OR_RETURN(cv::Mat label,
-                        ReadPng(files.label, PixelKind::kLabel16));
+    HS_ASSIGN_OR_RETURN(cv::Mat label, ReadPng(files.label, PixelKind::kLabel16));
     if (label.size() != rgb.size())
       return Status::InvalidArgument(fmt::format(
-          "{}: frame '{}': labels are {}x{} but the RGB image is {}x{}",
-          files.label, files.name, label.cols, label.rows, rgb.cols, rgb.rows));
-    HS_ASSIGN_OR_RETURN(*frame.mutable_labels_png(),
-                        EncodePng(label, files.label));
+          "{}: frame '{}': labels are {}x{} but the RGB image is {}x{}", files.label, files.name,
+          label.cols, label.rows, rgb.cols, rgb.rows));
+    HS_ASSIGN_OR_RETURN(*frame.mutable_labels_png(), EncodePng(label, files.label));
     frame.set_label_set(files.label_set);
   }
   frame.set_width(rgb.cols);
@@ -144,4 +126,4 @@ ReadFolderFrame(const FolderFrameFiles &files,
   return frame;
 }
 
-} // namespace hs
+}  // namespace hs

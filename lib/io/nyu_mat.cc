@@ -1,15 +1,13 @@
-// NYU Depth v2 .mat reading and writing (see nyu_mat.h for the layout and the
-// thread-safety contract: one process-wide mutex around every matio and HDF5
-// call made here).
+// NYU Depth v2 .mat reading and writing (see nyu_mat.h for the layout and the thread-safety
+// contract: one process-wide mutex around every matio and HDF5 call made here).
 //
-// Who does what: matio writes the v7.3 labeled file (Mat_VarWriteAppend) and
-// reads and writes the small MAT v5 files. Reading v7.3 goes to HDF5 directly,
-// because matio 1.5.23 finds a v7.3 variable by rescanning the file from its
-// first variable and building full info for each one on the way, cell arrays
-// included, with an H5Iget_name per cell (matio issues #135, #196, #198). With
-// NYU's 894 names and 2 x 1449 scene strings that made opening a 1449-frame
-// file take 185 s; reading the same layout through HDF5 takes milliseconds.
-// Both paths share one lock, one log capture and one error adapter.
+// Who does what: matio writes the v7.3 labeled file (Mat_VarWriteAppend) and reads and writes the
+// small MAT v5 files. Reading v7.3 goes to HDF5 directly, because matio 1.5.23 finds a v7.3
+// variable by rescanning the file from its first variable and building full info for each one on
+// the way, cell arrays included, with an H5Iget_name per cell (matio issues #135, #196, #198).
+// With NYU's 894 names and 2 x 1449 scene strings that made opening a 1449-frame file take
+// 185 s; reading the same layout through HDF5 takes milliseconds. Both paths share one lock, one
+// log capture and one error adapter.
 #include "lib/io/nyu_mat.h"
 
 #include <hdf5.h>
@@ -46,11 +44,10 @@ constexpr char kTrainNdxs[] = "trainNdxs";
 constexpr char kTestNdxs[] = "testNdxs";
 constexpr size_t kMaxLogLines = 64;
 constexpr size_t kMaxDetailChars = 240;
-constexpr size_t kMaxNames = 65535; // labels are uint16
-// Sizes read from a file decide allocations, so a corrupt size must fail as a
-// Status rather than reach std::vector (which would throw or exhaust memory).
-// The limits are far above NYU's.
-constexpr size_t kMaxFramePixels = size_t{1} << 26; // 8192 x 8192
+constexpr size_t kMaxNames = 65535;  // labels are uint16
+// Sizes read from a file decide allocations, so a corrupt size must fail as a Status rather than
+// reach std::vector (which would throw or exhaust memory). The limits are far above NYU's.
+constexpr size_t kMaxFramePixels = size_t{1} << 26;  // 8192 x 8192
 constexpr size_t kMaxFrames = size_t{1} << 22;
 constexpr size_t kMaxCellElements = size_t{1} << 24;
 constexpr size_t kMaxStringChars = size_t{1} << 20;
@@ -60,51 +57,44 @@ constexpr size_t kMaxRank = 32;
 // ---------------------------------------------------------------------------------------------
 // Library lock and log capture.
 
-std::mutex &LibraryMutex() {
+std::mutex& LibraryMutex() {
   static std::mutex mutex;
   return mutex;
 }
 
 std::atomic<MatioLogHook> g_log_hook{nullptr};
-// The lines of the MatioCall that holds LibraryMutex, or nullptr; only touched
-// under the mutex.
-std::vector<std::string> *g_log_sink = nullptr;
+// The lines of the MatioCall that holds LibraryMutex, or nullptr; only touched under the mutex.
+std::vector<std::string>* g_log_sink = nullptr;
 
-void CollectMatioLog(int level, char *message) {
-  if (message == nullptr)
-    return;
-  if (MatioLogHook hook = g_log_hook.load())
-    hook(level, message);
-  if (g_log_sink != nullptr && g_log_sink->size() < kMaxLogLines)
-    g_log_sink->emplace_back(message);
+void CollectMatioLog(int level, char* message) {
+  if (message == nullptr) return;
+  if (MatioLogHook hook = g_log_hook.load()) hook(level, message);
+  if (g_log_sink != nullptr && g_log_sink->size() < kMaxLogLines) g_log_sink->emplace_back(message);
 }
 
-// Scope of one use of matio or HDF5: holds the process-wide lock and collects
-// what both log meanwhile. Mat_LogInitFunc also points HDF5's automatic error
-// reporting (per thread in a thread-safe HDF5) at matio's log, so it is
-// installed on every entry: that covers whichever thread is calling, and undoes
-// anyone else in the process changing it.
+// Scope of one use of matio or HDF5: holds the process-wide lock and collects what both log
+// meanwhile. Mat_LogInitFunc also points HDF5's automatic error reporting (per thread in a
+// thread-safe HDF5) at matio's log, so it is installed on every entry: that covers whichever
+// thread is calling, and undoes anyone else in the process changing it.
 class MatioCall {
-public:
+ public:
   MatioCall() : lock_(LibraryMutex()) {
     g_log_sink = &lines_;
     Mat_LogInitFunc("holiscene", &CollectMatioLog);
   }
   ~MatioCall() { g_log_sink = nullptr; }
-  MatioCall(const MatioCall &) = delete;
-  MatioCall &operator=(const MatioCall &) = delete;
+  MatioCall(const MatioCall&) = delete;
+  MatioCall& operator=(const MatioCall&) = delete;
 
   bool logged() const { return !lines_.empty(); }
 
-  // One line from the collected log: matio's own first message, and of an HDF5
-  // error stack the innermost entry ("H5F__super_read(): File has been
-  // truncated"), the one that says why.
+  // One line from the collected log: matio's own first message, and of an HDF5 error stack the
+  // innermost entry ("H5F__super_read(): File has been truncated"), the one that says why.
   std::string Detail() const {
     std::string matio_part, hdf5_part;
-    for (const std::string &line : lines_) {
+    for (const std::string& line : lines_) {
       const size_t minor = line.find("minor: ");
-      if (line.find("HDF5") != std::string::npos &&
-          minor != std::string::npos) {
+      if (line.find("HDF5") != std::string::npos && minor != std::string::npos) {
         std::string func;
         const size_t in = line.find(" in ");
         const size_t paren = line.find("()", in == std::string::npos ? 0 : in);
@@ -117,18 +107,15 @@ public:
       }
     }
     std::string out = matio_part;
-    if (!hdf5_part.empty())
-      out += (out.empty() ? "HDF5 " : "; HDF5 ") + hdf5_part;
-    for (char &c : out) {
-      if (c == '\n' || c == '\r' || c == '\t')
-        c = ' ';
+    if (!hdf5_part.empty()) out += (out.empty() ? "HDF5 " : "; HDF5 ") + hdf5_part;
+    for (char& c : out) {
+      if (c == '\n' || c == '\r' || c == '\t') c = ' ';
     }
-    if (out.size() > kMaxDetailChars)
-      out = out.substr(0, kMaxDetailChars) + "...";
+    if (out.size() > kMaxDetailChars) out = out.substr(0, kMaxDetailChars) + "...";
     return out;
   }
 
-private:
+ private:
   std::lock_guard<std::mutex> lock_;
   std::vector<std::string> lines_;
 };
@@ -138,14 +125,13 @@ private:
 
 // What a message is about: "path: variable 'v', frame 12".
 struct Where {
-  Where(std::string_view p, std::string_view v = {}, int f = -1)
-      : path(p), variable(v), frame(f) {}
+  Where(std::string_view p, std::string_view v = {}, int f = -1) : path(p), variable(v), frame(f) {}
   std::string_view path;
-  std::string_view variable; // empty: the file as a whole
-  int frame;                 // 0-based; printed 1-based; -1: no frame
+  std::string_view variable;  // empty: the file as a whole
+  int frame;                  // 0-based; printed 1-based; -1: no frame
 };
 
-std::string Prefix(const Where &where) {
+std::string Prefix(const Where& where) {
   std::string out(where.path);
   if (!where.variable.empty()) {
     out += ": variable '";
@@ -159,26 +145,23 @@ std::string Prefix(const Where &where) {
   return out;
 }
 
-Status Error(StatusCode code, const Where &where, std::string_view what) {
+Status Error(StatusCode code, const Where& where, std::string_view what) {
   std::string message = Prefix(where);
   message += ": ";
   message += what;
   return Status(code, std::move(message));
 }
 
-// The one adapter from a library failure (a NULL or negative result, a non-zero
-// matio code) to a Status: what failed, matio's code if there is one, and why,
-// from the log matio and HDF5 wrote.
-Status MatioFailure(StatusCode code, const Where &where, std::string_view what,
-                    const MatioCall &call, int rc = 0) {
+// The one adapter from a library failure (a NULL or negative result, a non-zero matio code) to a
+// Status: what failed, matio's code if there is one, and why, from the log matio and HDF5 wrote.
+Status MatioFailure(StatusCode code, const Where& where, std::string_view what,
+                    const MatioCall& call, int rc = 0) {
   std::string text(what);
   const std::string detail = call.Detail();
   if (rc != 0 || !detail.empty()) {
     text += " (matio";
-    if (rc != 0)
-      text += " error " + std::to_string(rc);
-    if (!detail.empty())
-      text += ": " + detail;
+    if (rc != 0) text += " error " + std::to_string(rc);
+    if (!detail.empty()) text += ": " + detail;
     text += ")";
   }
   return Error(code, where, text);
@@ -189,75 +172,65 @@ Status MatioFailure(StatusCode code, const Where &where, std::string_view what,
 
 using Dims = std::vector<size_t>;
 
-// MATLAB drops trailing singleton dimensions (a one-frame file has 480x640x3
-// images), so a dimension past the rank is 1.
-size_t Dim(const Dims &dims, size_t k) { return k < dims.size() ? dims[k] : 1; }
+// MATLAB drops trailing singleton dimensions (a one-frame file has 480x640x3 images), so a
+// dimension past the rank is 1.
+size_t Dim(const Dims& dims, size_t k) { return k < dims.size() ? dims[k] : 1; }
 
 // Saturates at SIZE_MAX, which every size limit rejects.
-size_t NumElements(const Dims &dims) {
+size_t NumElements(const Dims& dims) {
   size_t n = 1;
   for (size_t d : dims) {
-    if (d != 0 && n > SIZE_MAX / d)
-      return SIZE_MAX;
+    if (d != 0 && n > SIZE_MAX / d) return SIZE_MAX;
     n *= d;
   }
   return n;
 }
 
-Status TooLarge(size_t n, size_t limit, std::string_view what,
-                const Where &where) {
-  return Error(
-      StatusCode::kCorruption, where,
-      (n == SIZE_MAX ? std::string("overflowing") : std::to_string(n)) + " " +
-          std::string(what) + ", more than the limit of " +
-          std::to_string(limit) + " (corrupt sizes?)");
+Status TooLarge(size_t n, size_t limit, std::string_view what, const Where& where) {
+  return Error(StatusCode::kCorruption, where,
+               (n == SIZE_MAX ? std::string("overflowing") : std::to_string(n)) + " " +
+                   std::string(what) + ", more than the limit of " + std::to_string(limit) +
+                   " (corrupt sizes?)");
 }
 
-std::string ShapeString(const Dims &dims) {
+std::string ShapeString(const Dims& dims) {
   std::string out;
   for (size_t d : dims) {
-    if (!out.empty())
-      out += "x";
+    if (!out.empty()) out += "x";
     out += std::to_string(d);
   }
   return out.empty() ? "0x0" : out;
 }
 
 // Whether `dims` are exactly `expected`, allowing extra trailing ones.
-bool HasShape(const Dims &dims, const Dims &expected) {
-  if (dims.empty())
-    return false;
+bool HasShape(const Dims& dims, const Dims& expected) {
+  if (dims.empty()) return false;
   for (size_t k = 0; k < std::max(dims.size(), expected.size()); ++k) {
-    if (Dim(dims, k) != (k < expected.size() ? expected[k] : 1))
-      return false;
+    if (Dim(dims, k) != (k < expected.size() ? expected[k] : 1)) return false;
   }
   return true;
 }
 
-bool IsVector(const Dims &dims) {
+bool IsVector(const Dims& dims) {
   int non_singleton = 0;
-  for (size_t d : dims)
-    non_singleton += d != 1 ? 1 : 0;
+  for (size_t d : dims) non_singleton += d != 1 ? 1 : 0;
   return !dims.empty() && non_singleton <= 1;
 }
 
-Status ShapeError(const Dims &dims, const std::string &expected,
-                  const Where &where) {
+Status ShapeError(const Dims& dims, const std::string& expected, const Where& where) {
   return Error(StatusCode::kInvalidArgument, where,
                "shape " + ShapeString(dims) + ", expected " + expected);
 }
 
-Status ClassError(std::string_view got, std::string_view expected,
-                  const Where &where) {
+Status ClassError(std::string_view got, std::string_view expected, const Where& where) {
   return Error(StatusCode::kInvalidArgument, where,
-               "class " + std::string(got) + ", expected " +
-                   std::string(expected));
+               "class " + std::string(got) + ", expected " + std::string(expected));
 }
 
 // ---------------------------------------------------------------------------------------------
 // Strings. MATLAB stores char as UTF-16 code units; we hand out UTF-8.
 
-void AppendUtf8(uint32_t cp, std::string *out) {
+void AppendUtf8(uint32_t cp, std::string* out) {
   if (cp < 0x80) {
     out->push_back(static_cast<char>(cp));
   } else if (cp < 0x800) {
@@ -275,16 +248,14 @@ void AppendUtf8(uint32_t cp, std::string *out) {
   }
 }
 
-std::string Utf16ToUtf8(const uint16_t *units, size_t n) {
+std::string Utf16ToUtf8(const uint16_t* units, size_t n) {
   constexpr uint32_t kReplacement = 0xFFFD;
   std::string out;
   out.reserve(n);
   for (size_t i = 0; i < n; ++i) {
     const uint32_t u = units[i];
-    if (u >= 0xD800 && u < 0xDC00 && i + 1 < n && units[i + 1] >= 0xDC00 &&
-        units[i + 1] < 0xE000) {
-      AppendUtf8(0x10000 + ((u - 0xD800) << 10) + (units[i + 1] - 0xDC00u),
-                 &out);
+    if (u >= 0xD800 && u < 0xDC00 && i + 1 < n && units[i + 1] >= 0xDC00 && units[i + 1] < 0xE000) {
+      AppendUtf8(0x10000 + ((u - 0xD800) << 10) + (units[i + 1] - 0xDC00u), &out);
       ++i;
     } else if (u >= 0xD800 && u < 0xE000) {
       AppendUtf8(kReplacement, &out);
@@ -295,15 +266,13 @@ std::string Utf16ToUtf8(const uint16_t *units, size_t n) {
   return out;
 }
 
-std::string Utf32ToUtf8(const uint32_t *cps, size_t n) {
+std::string Utf32ToUtf8(const uint32_t* cps, size_t n) {
   std::string out;
-  for (size_t i = 0; i < n; ++i)
-    AppendUtf8(cps[i] <= 0x10FFFF ? cps[i] : 0xFFFD, &out);
+  for (size_t i = 0; i < n; ++i) AppendUtf8(cps[i] <= 0x10FFFF ? cps[i] : 0xFFFD, &out);
   return out;
 }
 
-// Invalid UTF-8 bytes become U+FFFD rather than an error: names are data, not
-// structure.
+// Invalid UTF-8 bytes become U+FFFD rather than an error: names are data, not structure.
 std::vector<uint16_t> Utf8ToUtf16(std::string_view s) {
   constexpr uint32_t kReplacement = 0xFFFD;
   std::vector<uint16_t> out;
@@ -338,8 +307,7 @@ std::vector<uint16_t> Utf8ToUtf16(std::string_view s) {
         }
       }
     }
-    if (cp > 0x10FFFF || (cp >= 0xD800 && cp < 0xE000))
-      cp = kReplacement;
+    if (cp > 0x10FFFF || (cp >= 0xD800 && cp < 0xE000)) cp = kReplacement;
     if (cp >= 0x10000) {
       cp -= 0x10000;
       out.push_back(static_cast<uint16_t>(0xD800 + (cp >> 10)));
@@ -357,207 +325,156 @@ std::string ElementPrefix(size_t element) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Files: which MAT version, decided from the 128-byte header before any library
-// sees the file.
+// Files: which MAT version, decided from the 128-byte header before any library sees the file.
 
 enum class MatVersion { kV5, kV73 };
 
-StatusOr<MatVersion> SniffMatVersion(const std::string &path) {
+StatusOr<MatVersion> SniffMatVersion(const std::string& path) {
   const Where where{path};
   std::error_code ec;
   const auto status = std::filesystem::status(path, ec);
-  if (!std::filesystem::exists(status))
-    return Error(StatusCode::kNotFound, where, "no such file");
+  if (!std::filesystem::exists(status)) return Error(StatusCode::kNotFound, where, "no such file");
   if (!std::filesystem::is_regular_file(status)) {
     return Error(StatusCode::kInvalidArgument, where, "not a regular file");
   }
   std::ifstream in(path, std::ios::binary);
-  if (!in)
-    return Error(StatusCode::kIOError, where, "cannot open for reading");
+  if (!in) return Error(StatusCode::kIOError, where, "cannot open for reading");
   unsigned char header[128] = {};
-  in.read(reinterpret_cast<char *>(header), sizeof(header));
+  in.read(reinterpret_cast<char*>(header), sizeof(header));
   if (in.gcount() != static_cast<std::streamsize>(sizeof(header))) {
-    return Error(StatusCode::kCorruption, where,
-                 "shorter than a MAT header (" + std::to_string(in.gcount()) +
-                     " bytes; truncated?)");
+    return Error(
+        StatusCode::kCorruption, where,
+        "shorter than a MAT header (" + std::to_string(in.gcount()) + " bytes; truncated?)");
   }
-  // Bytes 124..127: version then the endian indicator 'MI', both as 16-bit
-  // integers.
+  // Bytes 124..127: version then the endian indicator 'MI', both as 16-bit integers.
   int version = 0;
   if (header[126] == 'I' && header[127] == 'M') {
     version = header[124] | (header[125] << 8);
   } else if (header[126] == 'M' && header[127] == 'I') {
     version = (header[124] << 8) | header[125];
   }
-  if (version == 0x0100)
-    return MatVersion::kV5;
-  if (version == 0x0200)
-    return MatVersion::kV73;
-  return Error(StatusCode::kCorruption, where,
-               "no MAT v5/v7.3 header (truncated or corrupt?)");
+  if (version == 0x0100) return MatVersion::kV5;
+  if (version == 0x0200) return MatVersion::kV73;
+  return Error(StatusCode::kCorruption, where, "no MAT v5/v7.3 header (truncated or corrupt?)");
 }
 
-// Writes go to a sibling temp file that is renamed into place only after a
-// clean close.
-std::string PartialPath(const std::string &path) { return path + ".partial"; }
+// Writes go to a sibling temp file that is renamed into place only after a clean close.
+std::string PartialPath(const std::string& path) { return path + ".partial"; }
 
-Status MoveIntoPlace(const std::string &partial, const std::string &path) {
+Status MoveIntoPlace(const std::string& partial, const std::string& path) {
   std::error_code ec;
   std::filesystem::rename(partial, path, ec);
   if (ec) {
     std::filesystem::remove(partial, ec);
-    return Error(StatusCode::kIOError, Where{path},
-                 "cannot rename from " + partial);
+    return Error(StatusCode::kIOError, Where{path}, "cannot rename from " + partial);
   }
   return Status::OK();
 }
 
 // ---------------------------------------------------------------------------------------------
-// MAT v5 through matio. Handles are released through matio, so they must be
-// destroyed while a MatioCall is alive.
+// MAT v5 through matio. Handles are released through matio, so they must be destroyed while a
+// MatioCall is alive.
 
 struct MatFileCloser {
-  void operator()(mat_t *mat) const {
-    if (mat != nullptr)
-      Mat_Close(mat);
+  void operator()(mat_t* mat) const {
+    if (mat != nullptr) Mat_Close(mat);
   }
 };
 using MatFile = std::unique_ptr<mat_t, MatFileCloser>;
 
 struct MatVarFreer {
-  void operator()(matvar_t *var) const {
-    if (var != nullptr)
-      Mat_VarFree(var);
+  void operator()(matvar_t* var) const {
+    if (var != nullptr) Mat_VarFree(var);
   }
 };
 using MatVar = std::unique_ptr<matvar_t, MatVarFreer>;
 
 std::string_view ClassName(matio_classes class_type) {
   switch (class_type) {
-  case MAT_C_EMPTY:
-    return "empty";
-  case MAT_C_CELL:
-    return "cell";
-  case MAT_C_STRUCT:
-    return "struct";
-  case MAT_C_OBJECT:
-    return "object";
-  case MAT_C_CHAR:
-    return "char";
-  case MAT_C_SPARSE:
-    return "sparse";
-  case MAT_C_DOUBLE:
-    return "double";
-  case MAT_C_SINGLE:
-    return "single";
-  case MAT_C_INT8:
-    return "int8";
-  case MAT_C_UINT8:
-    return "uint8";
-  case MAT_C_INT16:
-    return "int16";
-  case MAT_C_UINT16:
-    return "uint16";
-  case MAT_C_INT32:
-    return "int32";
-  case MAT_C_UINT32:
-    return "uint32";
-  case MAT_C_INT64:
-    return "int64";
-  case MAT_C_UINT64:
-    return "uint64";
-  case MAT_C_FUNCTION:
-    return "function";
-  case MAT_C_OPAQUE:
-    return "opaque";
+    case MAT_C_EMPTY: return "empty";
+    case MAT_C_CELL: return "cell";
+    case MAT_C_STRUCT: return "struct";
+    case MAT_C_OBJECT: return "object";
+    case MAT_C_CHAR: return "char";
+    case MAT_C_SPARSE: return "sparse";
+    case MAT_C_DOUBLE: return "double";
+    case MAT_C_SINGLE: return "single";
+    case MAT_C_INT8: return "int8";
+    case MAT_C_UINT8: return "uint8";
+    case MAT_C_INT16: return "int16";
+    case MAT_C_UINT16: return "uint16";
+    case MAT_C_INT32: return "int32";
+    case MAT_C_UINT32: return "uint32";
+    case MAT_C_INT64: return "int64";
+    case MAT_C_UINT64: return "uint64";
+    case MAT_C_FUNCTION: return "function";
+    case MAT_C_OPAQUE: return "opaque";
   }
   return "unknown";
 }
 
-Dims DimsOf(const matvar_t *var) {
-  return Dims(var->dims, var->dims + std::max(var->rank, 0));
-}
+Dims DimsOf(const matvar_t* var) { return Dims(var->dims, var->dims + std::max(var->rank, 0)); }
 
-StatusOr<MatFile> OpenMat5(const std::string &path, const MatioCall &call) {
+StatusOr<MatFile> OpenMat5(const std::string& path, const MatioCall& call) {
   MatFile mat(Mat_Open(path.c_str(), MAT_ACC_RDONLY));
   if (mat == nullptr || Mat_GetVersion(mat.get()) != MAT_FT_MAT5) {
     return MatioFailure(StatusCode::kCorruption, Where{path},
-                        "not a readable MAT v5 file (truncated or corrupt?)",
-                        call);
+                        "not a readable MAT v5 file (truncated or corrupt?)", call);
   }
   return mat;
 }
 
-// A whole variable. The info read first tells a missing variable (NotFound)
-// from one that fails to decode.
-StatusOr<MatVar> ReadMat5Variable(mat_t *mat, const Where &where,
-                                  const MatioCall &call) {
+// A whole variable. The info read first tells a missing variable (NotFound) from one that fails
+// to decode.
+StatusOr<MatVar> ReadMat5Variable(mat_t* mat, const Where& where, const MatioCall& call) {
   const std::string name(where.variable);
   MatVar info(Mat_VarReadInfo(mat, name.c_str()));
   if (info == nullptr) {
     if (call.logged()) {
-      return MatioFailure(StatusCode::kCorruption, where,
-                          "cannot read variable info", call);
+      return MatioFailure(StatusCode::kCorruption, where, "cannot read variable info", call);
     }
     return Error(StatusCode::kNotFound, where, "missing");
   }
   info.reset();
   MatVar var(Mat_VarRead(mat, name.c_str()));
-  if (var == nullptr)
-    return MatioFailure(StatusCode::kCorruption, where, "cannot read data",
-                        call);
+  if (var == nullptr) return MatioFailure(StatusCode::kCorruption, where, "cannot read data", call);
   return var;
 }
 
-StatusOr<std::string> Mat5CharToString(const matvar_t *var, const Where &where,
-                                       size_t element) {
+StatusOr<std::string> Mat5CharToString(const matvar_t* var, const Where& where, size_t element) {
   const std::string at = ElementPrefix(element);
-  if (var == nullptr)
-    return Error(StatusCode::kInvalidArgument, where, at + "missing cell");
+  if (var == nullptr) return Error(StatusCode::kInvalidArgument, where, at + "missing cell");
   if (var->class_type != MAT_C_CHAR) {
     return Error(StatusCode::kInvalidArgument, where,
-                 at + "class " + std::string(ClassName(var->class_type)) +
-                     ", expected char");
+                 at + "class " + std::string(ClassName(var->class_type)) + ", expected char");
   }
   const Dims dims = DimsOf(var);
   const size_t n = NumElements(dims);
-  if (n == 0)
-    return std::string();
+  if (n == 0) return std::string();
   if (!IsVector(dims)) {
     return Error(StatusCode::kInvalidArgument, where,
-                 at + "char array " + ShapeString(dims) +
-                     ", expected a row vector");
+                 at + "char array " + ShapeString(dims) + ", expected a row vector");
   }
-  if (var->data == nullptr)
-    return Error(StatusCode::kCorruption, where, at + "char data missing");
+  if (var->data == nullptr) return Error(StatusCode::kCorruption, where, at + "char data missing");
   switch (Mat_SizeOf(var->data_type)) {
-  case 1:
-    return std::string(static_cast<const char *>(var->data), n);
-  case 2:
-    return Utf16ToUtf8(static_cast<const uint16_t *>(var->data), n);
-  case 4:
-    return Utf32ToUtf8(static_cast<const uint32_t *>(var->data), n);
-  default:
-    break;
+    case 1: return std::string(static_cast<const char*>(var->data), n);
+    case 2: return Utf16ToUtf8(static_cast<const uint16_t*>(var->data), n);
+    case 4: return Utf32ToUtf8(static_cast<const uint32_t*>(var->data), n);
+    default: break;
   }
-  return Error(StatusCode::kInvalidArgument, where,
-               at + "char data of unsupported encoding");
+  return Error(StatusCode::kInvalidArgument, where, at + "char data of unsupported encoding");
 }
 
-StatusOr<std::vector<std::string>> Mat5CellToStrings(const matvar_t *cell,
-                                                     const Where &where) {
-  if (cell->class_type != MAT_C_CELL)
-    return ClassError(ClassName(cell->class_type), "cell", where);
+StatusOr<std::vector<std::string>> Mat5CellToStrings(const matvar_t* cell, const Where& where) {
+  if (cell->class_type != MAT_C_CELL) return ClassError(ClassName(cell->class_type), "cell", where);
   const Dims dims = DimsOf(cell);
-  if (!IsVector(dims))
-    return ShapeError(dims, "a 1xN or Nx1 cell array", where);
+  if (!IsVector(dims)) return ShapeError(dims, "a 1xN or Nx1 cell array", where);
   const size_t n = NumElements(dims);
   std::vector<std::string> out;
   out.reserve(n);
   for (size_t i = 0; i < n; ++i) {
     // Mat_VarGetCell takes a non-const matvar but only reads it.
-    const matvar_t *element =
-        Mat_VarGetCell(const_cast<matvar_t *>(cell), static_cast<int>(i));
+    const matvar_t* element = Mat_VarGetCell(const_cast<matvar_t*>(cell), static_cast<int>(i));
     HS_ASSIGN_OR_RETURN(std::string s, Mat5CharToString(element, where, i));
     out.push_back(std::move(s));
   }
@@ -565,8 +482,7 @@ StatusOr<std::vector<std::string>> Mat5CellToStrings(const matvar_t *cell,
 }
 
 // Every element of a real numeric v5 variable, in MATLAB's column-major order.
-StatusOr<std::vector<double>> Mat5NumericValues(const matvar_t *var,
-                                                const Where &where) {
+StatusOr<std::vector<double>> Mat5NumericValues(const matvar_t* var, const Where& where) {
   if (var->isComplex || var->isLogical || var->class_type < MAT_C_DOUBLE ||
       var->class_type > MAT_C_UINT64) {
     return ClassError(var->isLogical ? "logical" : ClassName(var->class_type),
@@ -577,72 +493,44 @@ StatusOr<std::vector<double>> Mat5NumericValues(const matvar_t *var,
     return Error(StatusCode::kCorruption, where, "numeric data missing");
   }
   std::vector<double> out(n);
-  auto convert = [&](const auto *p) {
-    for (size_t i = 0; i < n; ++i)
-      out[i] = static_cast<double>(p[i]);
+  auto convert = [&](const auto* p) {
+    for (size_t i = 0; i < n; ++i) out[i] = static_cast<double>(p[i]);
   };
   switch (var->class_type) {
-  case MAT_C_DOUBLE:
-    convert(static_cast<const double *>(var->data));
-    break;
-  case MAT_C_SINGLE:
-    convert(static_cast<const float *>(var->data));
-    break;
-  case MAT_C_INT8:
-    convert(static_cast<const int8_t *>(var->data));
-    break;
-  case MAT_C_UINT8:
-    convert(static_cast<const uint8_t *>(var->data));
-    break;
-  case MAT_C_INT16:
-    convert(static_cast<const int16_t *>(var->data));
-    break;
-  case MAT_C_UINT16:
-    convert(static_cast<const uint16_t *>(var->data));
-    break;
-  case MAT_C_INT32:
-    convert(static_cast<const int32_t *>(var->data));
-    break;
-  case MAT_C_UINT32:
-    convert(static_cast<const uint32_t *>(var->data));
-    break;
-  case MAT_C_INT64:
-    convert(static_cast<const int64_t *>(var->data));
-    break;
-  case MAT_C_UINT64:
-    convert(static_cast<const uint64_t *>(var->data));
-    break;
-  default:
-    break;
+    case MAT_C_DOUBLE: convert(static_cast<const double*>(var->data)); break;
+    case MAT_C_SINGLE: convert(static_cast<const float*>(var->data)); break;
+    case MAT_C_INT8: convert(static_cast<const int8_t*>(var->data)); break;
+    case MAT_C_UINT8: convert(static_cast<const uint8_t*>(var->data)); break;
+    case MAT_C_INT16: convert(static_cast<const int16_t*>(var->data)); break;
+    case MAT_C_UINT16: convert(static_cast<const uint16_t*>(var->data)); break;
+    case MAT_C_INT32: convert(static_cast<const int32_t*>(var->data)); break;
+    case MAT_C_UINT32: convert(static_cast<const uint32_t*>(var->data)); break;
+    case MAT_C_INT64: convert(static_cast<const int64_t*>(var->data)); break;
+    case MAT_C_UINT64: convert(static_cast<const uint64_t*>(var->data)); break;
+    default: break;
   }
   return out;
 }
 
-StatusOr<std::vector<double>> Mat5VectorAsDoubles(const matvar_t *var,
-                                                  const Where &where) {
-  HS_ASSIGN_OR_RETURN(std::vector<double> values,
-                      Mat5NumericValues(var, where));
+StatusOr<std::vector<double>> Mat5VectorAsDoubles(const matvar_t* var, const Where& where) {
+  HS_ASSIGN_OR_RETURN(std::vector<double> values, Mat5NumericValues(var, where));
   const Dims dims = DimsOf(var);
-  if (!IsVector(dims))
-    return ShapeError(dims, "a 1xN or Nx1 vector", where);
+  if (!IsVector(dims)) return ShapeError(dims, "a 1xN or Nx1 vector", where);
   return values;
 }
 
 // ---------------------------------------------------------------------------------------------
-// MAT v7.3 through HDF5. A v7.3 variable is a dataset (or a group, for structs)
-// named after it, with a MATLAB_class attribute; dimensions are MATLAB's
-// reversed; an empty array is stored as its dimension vector with MATLAB_empty
-// = 1; a cell is a dataset of object references.
+// MAT v7.3 through HDF5. A v7.3 variable is a dataset (or a group, for structs) named after it,
+// with a MATLAB_class attribute; dimensions are MATLAB's reversed; an empty array is stored as
+// its dimension vector with MATLAB_empty = 1; a cell is a dataset of object references.
 
-// An HDF5 identifier and the function that releases it. Destroy under a
-// MatioCall.
+// An HDF5 identifier and the function that releases it. Destroy under a MatioCall.
 class H5Id {
-public:
+ public:
   H5Id() = default;
   H5Id(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
-  H5Id(H5Id &&other) noexcept
-      : id_(std::exchange(other.id_, -1)), close_(other.close_) {}
-  H5Id &operator=(H5Id &&other) noexcept {
+  H5Id(H5Id&& other) noexcept : id_(std::exchange(other.id_, -1)), close_(other.close_) {}
+  H5Id& operator=(H5Id&& other) noexcept {
     if (this != &other) {
       Reset();
       id_ = std::exchange(other.id_, -1);
@@ -652,45 +540,40 @@ public:
   }
   ~H5Id() { Reset(); }
   void Reset() {
-    if (id_ >= 0 && close_ != nullptr)
-      close_(id_);
+    if (id_ >= 0 && close_ != nullptr) close_(id_);
     id_ = -1;
   }
   hid_t get() const { return id_; }
   bool valid() const { return id_ >= 0; }
 
-private:
+ private:
   hid_t id_ = -1;
   herr_t (*close_)(hid_t) = nullptr;
 };
 
-StatusOr<H5Id> OpenMat73(const std::string &path, const MatioCall &call) {
+StatusOr<H5Id> OpenMat73(const std::string& path, const MatioCall& call) {
   // HDF5 finds the superblock after MATLAB's 512-byte user block by itself.
   H5Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), &H5Fclose);
   if (!file.valid()) {
-    return MatioFailure(StatusCode::kCorruption, Where{path},
-                        "cannot open (truncated or corrupt?)", call);
+    return MatioFailure(StatusCode::kCorruption, Where{path}, "cannot open (truncated or corrupt?)",
+                        call);
   }
   return file;
 }
 
 // A string attribute, or nullopt when absent.
-StatusOr<std::optional<std::string>>
-ReadStringAttribute(hid_t object, const char *name, const Where &where,
-                    const MatioCall &call) {
+StatusOr<std::optional<std::string>> ReadStringAttribute(hid_t object, const char* name,
+                                                         const Where& where,
+                                                         const MatioCall& call) {
   const htri_t exists = H5Aexists(object, name);
   if (exists < 0)
-    return MatioFailure(StatusCode::kCorruption, where,
-                        "cannot read attributes", call);
-  if (exists == 0)
-    return std::optional<std::string>();
+    return MatioFailure(StatusCode::kCorruption, where, "cannot read attributes", call);
+  if (exists == 0) return std::optional<std::string>();
   H5Id attr(H5Aopen(object, name, H5P_DEFAULT), &H5Aclose);
   H5Id type(attr.valid() ? H5Aget_type(attr.get()) : -1, &H5Tclose);
-  if (!type.valid() || H5Tget_class(type.get()) != H5T_STRING ||
-      H5Tis_variable_str(type.get())) {
+  if (!type.valid() || H5Tget_class(type.get()) != H5T_STRING || H5Tis_variable_str(type.get())) {
     return Error(StatusCode::kInvalidArgument, where,
-                 std::string("attribute ") + name +
-                     " is not a fixed-length string");
+                 std::string("attribute ") + name + " is not a fixed-length string");
   }
   const size_t size = H5Tget_size(type.get());
   std::string value(size + 1, '\0');
@@ -704,14 +587,12 @@ ReadStringAttribute(hid_t object, const char *name, const Where &where,
   return std::optional<std::string>(std::move(value));
 }
 
-StatusOr<int> ReadIntAttribute(hid_t object, const char *name, int missing,
-                               const Where &where, const MatioCall &call) {
+StatusOr<int> ReadIntAttribute(hid_t object, const char* name, int missing, const Where& where,
+                               const MatioCall& call) {
   const htri_t exists = H5Aexists(object, name);
   if (exists < 0)
-    return MatioFailure(StatusCode::kCorruption, where,
-                        "cannot read attributes", call);
-  if (exists == 0)
-    return missing;
+    return MatioFailure(StatusCode::kCorruption, where, "cannot read attributes", call);
+  if (exists == 0) return missing;
   H5Id attr(H5Aopen(object, name, H5P_DEFAULT), &H5Aclose);
   int value = 0;
   if (!attr.valid() || H5Aread(attr.get(), H5T_NATIVE_INT, &value) < 0) {
@@ -723,20 +604,17 @@ StatusOr<int> ReadIntAttribute(hid_t object, const char *name, int missing,
 
 // What a v7.3 object is, as MATLAB sees it.
 struct H5Var {
-  H5Id object; // the dataset (or group)
+  H5Id object;  // the dataset (or group)
   bool is_dataset = false;
-  std::string
-      class_name;     // MATLAB_class: "uint8", "single", "cell", "char", ...
-  Dims dims;          // MATLAB order
-  bool empty = false; // MATLAB_empty: no data, `dims` came from the stored
-                      // dimension vector
+  std::string class_name;  // MATLAB_class: "uint8", "single", "cell", "char", ...
+  Dims dims;               // MATLAB order
+  bool empty = false;      // MATLAB_empty: no data, `dims` came from the stored dimension vector
   H5T_class_t type_class = H5T_NO_CLASS;
   size_t type_size = 0;
   bool type_signed = false;
 };
 
-StatusOr<H5Var> DescribeH5(H5Id object, const Where &where,
-                           const MatioCall &call) {
+StatusOr<H5Var> DescribeH5(H5Id object, const Where& where, const MatioCall& call) {
   H5Var var;
   var.object = std::move(object);
   const hid_t id = var.object.get();
@@ -744,8 +622,7 @@ StatusOr<H5Var> DescribeH5(H5Id object, const Where &where,
                       ReadStringAttribute(id, "MATLAB_class", where, call));
   var.class_name = cls.value_or("");
   var.is_dataset = H5Iget_type(id) == H5I_DATASET;
-  if (!var.is_dataset)
-    return var;
+  if (!var.is_dataset) return var;
 
   H5Id space(H5Dget_space(id), &H5Sclose);
   const int rank = space.valid() ? H5Sget_simple_extent_ndims(space.get()) : -1;
@@ -753,70 +630,53 @@ StatusOr<H5Var> DescribeH5(H5Id object, const Where &where,
     return MatioFailure(StatusCode::kCorruption, where, "bad dataspace", call);
   }
   std::vector<hsize_t> h5_dims(static_cast<size_t>(rank));
-  if (rank > 0 &&
-      H5Sget_simple_extent_dims(space.get(), h5_dims.data(), nullptr) < 0) {
+  if (rank > 0 && H5Sget_simple_extent_dims(space.get(), h5_dims.data(), nullptr) < 0) {
     return MatioFailure(StatusCode::kCorruption, where, "bad dataspace", call);
   }
   var.dims.assign(h5_dims.rbegin(), h5_dims.rend());
 
   H5Id type(H5Dget_type(id), &H5Tclose);
-  if (!type.valid())
-    return MatioFailure(StatusCode::kCorruption, where, "bad datatype", call);
+  if (!type.valid()) return MatioFailure(StatusCode::kCorruption, where, "bad datatype", call);
   var.type_class = H5Tget_class(type.get());
   var.type_size = H5Tget_size(type.get());
-  var.type_signed =
-      var.type_class == H5T_INTEGER && H5Tget_sign(type.get()) == H5T_SGN_2;
+  var.type_signed = var.type_class == H5T_INTEGER && H5Tget_sign(type.get()) == H5T_SGN_2;
 
-  HS_ASSIGN_OR_RETURN(const int empty,
-                      ReadIntAttribute(id, "MATLAB_empty", 0, where, call));
+  HS_ASSIGN_OR_RETURN(const int empty, ReadIntAttribute(id, "MATLAB_empty", 0, where, call));
   if (empty != 0) {
     var.empty = true;
-    // The data of an empty array is its dimension vector, one entry per
-    // dimension.
+    // The data of an empty array is its dimension vector, one entry per dimension.
     const size_t rank_stored = NumElements(var.dims);
-    if (rank_stored > kMaxRank)
-      return TooLarge(rank_stored, kMaxRank, "dimensions", where);
+    if (rank_stored > kMaxRank) return TooLarge(rank_stored, kMaxRank, "dimensions", where);
     std::vector<unsigned long long> stored(rank_stored);
-    if (!stored.empty() && H5Dread(id, H5T_NATIVE_ULLONG, H5S_ALL, H5S_ALL,
-                                   H5P_DEFAULT, stored.data()) < 0) {
-      return MatioFailure(StatusCode::kCorruption, where,
-                          "cannot read empty array's shape", call);
+    if (!stored.empty() &&
+        H5Dread(id, H5T_NATIVE_ULLONG, H5S_ALL, H5S_ALL, H5P_DEFAULT, stored.data()) < 0) {
+      return MatioFailure(StatusCode::kCorruption, where, "cannot read empty array's shape", call);
     }
     var.dims.assign(stored.begin(), stored.end());
   }
   return var;
 }
 
-StatusOr<H5Var> OpenH5Var(hid_t file, const Where &where,
-                          const MatioCall &call) {
+StatusOr<H5Var> OpenH5Var(hid_t file, const Where& where, const MatioCall& call) {
   const std::string name(where.variable);
   const htri_t exists = H5Lexists(file, name.c_str(), H5P_DEFAULT);
-  if (exists < 0)
-    return MatioFailure(StatusCode::kCorruption, where, "cannot look up", call);
-  if (exists == 0)
-    return Error(StatusCode::kNotFound, where, "missing");
+  if (exists < 0) return MatioFailure(StatusCode::kCorruption, where, "cannot look up", call);
+  if (exists == 0) return Error(StatusCode::kNotFound, where, "missing");
   H5Id object(H5Oopen(file, name.c_str(), H5P_DEFAULT), &H5Oclose);
-  if (!object.valid())
-    return MatioFailure(StatusCode::kCorruption, where, "cannot open", call);
+  if (!object.valid()) return MatioFailure(StatusCode::kCorruption, where, "cannot open", call);
   return DescribeH5(std::move(object), where, call);
 }
 
-// The MATLAB class must be `class_name`, stored as HDF5 numbers of that kind
-// and size.
-Status CheckH5Numeric(const H5Var &var, std::string_view class_name,
-                      H5T_class_t type_class, size_t type_size,
-                      bool type_signed, std::string_view expected_text,
-                      const Where &where) {
-  if (!var.is_dataset || var.class_name != class_name ||
-      var.type_class == H5T_COMPOUND) {
-    std::string got =
-        var.class_name.empty() ? "unknown (no MATLAB_class)" : var.class_name;
-    if (var.type_class == H5T_COMPOUND)
-      got = "complex " + got;
+// The MATLAB class must be `class_name`, stored as HDF5 numbers of that kind and size.
+Status CheckH5Numeric(const H5Var& var, std::string_view class_name, H5T_class_t type_class,
+                      size_t type_size, bool type_signed, std::string_view expected_text,
+                      const Where& where) {
+  if (!var.is_dataset || var.class_name != class_name || var.type_class == H5T_COMPOUND) {
+    std::string got = var.class_name.empty() ? "unknown (no MATLAB_class)" : var.class_name;
+    if (var.type_class == H5T_COMPOUND) got = "complex " + got;
     return ClassError(got, expected_text, where);
   }
-  if (var.empty)
-    return Status::OK(); // the shape check reports it
+  if (var.empty) return Status::OK();  // the shape check reports it
   if (var.type_class != type_class || var.type_size != type_size ||
       (type_class == H5T_INTEGER && var.type_signed != type_signed)) {
     return Error(StatusCode::kInvalidArgument, where,
@@ -828,134 +688,107 @@ Status CheckH5Numeric(const H5Var &var, std::string_view class_name,
 
 // MATLAB classes a real numeric vector may have in v7.3.
 bool IsNumericClass(std::string_view name) {
-  for (std::string_view c : {"double", "single", "int8", "uint8", "int16",
-                             "uint16", "int32", "uint32", "int64", "uint64"}) {
-    if (name == c)
-      return true;
+  for (std::string_view c : {"double", "single", "int8", "uint8", "int16", "uint16", "int32",
+                             "uint32", "int64", "uint64"}) {
+    if (name == c) return true;
   }
   return false;
 }
 
-StatusOr<std::vector<double>>
-ReadH5Doubles(const H5Var &var, const Where &where, const MatioCall &call) {
+StatusOr<std::vector<double>> ReadH5Doubles(const H5Var& var, const Where& where,
+                                            const MatioCall& call) {
   if (!var.is_dataset || !IsNumericClass(var.class_name) ||
       (var.type_class != H5T_INTEGER && var.type_class != H5T_FLOAT)) {
-    return ClassError(var.class_name.empty() ? "unknown" : var.class_name,
-                      "a real numeric class", where);
+    return ClassError(var.class_name.empty() ? "unknown" : var.class_name, "a real numeric class",
+                      where);
   }
-  if (!IsVector(var.dims))
-    return ShapeError(var.dims, "a 1xN or Nx1 vector", where);
+  if (!IsVector(var.dims)) return ShapeError(var.dims, "a 1xN or Nx1 vector", where);
   const size_t n = var.empty ? 0 : NumElements(var.dims);
-  if (n > kMaxVectorElements)
-    return TooLarge(n, kMaxVectorElements, "elements", where);
+  if (n > kMaxVectorElements) return TooLarge(n, kMaxVectorElements, "elements", where);
   std::vector<double> out(n);
-  if (!out.empty() && H5Dread(var.object.get(), H5T_NATIVE_DOUBLE, H5S_ALL,
-                              H5S_ALL, H5P_DEFAULT, out.data()) < 0) {
-    return MatioFailure(StatusCode::kCorruption, where, "cannot read data",
-                        call);
+  if (!out.empty() &&
+      H5Dread(var.object.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0) {
+    return MatioFailure(StatusCode::kCorruption, where, "cannot read data", call);
   }
   return out;
 }
 
-StatusOr<std::string> ReadH5CharElement(const H5Var &var, const Where &where,
-                                        size_t element, const MatioCall &call) {
+StatusOr<std::string> ReadH5CharElement(const H5Var& var, const Where& where, size_t element,
+                                        const MatioCall& call) {
   const std::string at = ElementPrefix(element);
   if (!var.is_dataset || var.class_name != "char") {
-    return Error(StatusCode::kInvalidArgument, where,
-                 at + "class " +
-                     (var.class_name.empty() ? "unknown" : var.class_name) +
-                     ", expected char");
+    return Error(
+        StatusCode::kInvalidArgument, where,
+        at + "class " + (var.class_name.empty() ? "unknown" : var.class_name) + ", expected char");
   }
   const size_t n = var.empty ? 0 : NumElements(var.dims);
-  if (n == 0)
-    return std::string();
-  if (n > kMaxStringChars)
-    return TooLarge(n, kMaxStringChars, at + "chars", where);
+  if (n == 0) return std::string();
+  if (n > kMaxStringChars) return TooLarge(n, kMaxStringChars, at + "chars", where);
   if (!IsVector(var.dims)) {
     return Error(StatusCode::kInvalidArgument, where,
-                 at + "char array " + ShapeString(var.dims) +
-                     ", expected a row vector");
+                 at + "char array " + ShapeString(var.dims) + ", expected a row vector");
   }
   if (var.type_class != H5T_INTEGER) {
-    return Error(StatusCode::kInvalidArgument, where,
-                 at + "char stored as non-integers");
+    return Error(StatusCode::kInvalidArgument, where, at + "char stored as non-integers");
   }
   const hid_t id = var.object.get();
   herr_t rc = -1;
   std::string out;
   if (var.type_size == 1) {
     out.resize(n);
-    rc = H5Dread(id, H5T_NATIVE_UCHAR, H5S_ALL, H5S_ALL, H5P_DEFAULT,
-                 out.data());
+    rc = H5Dread(id, H5T_NATIVE_UCHAR, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data());
   } else if (var.type_size == 2) {
     std::vector<uint16_t> units(n);
-    rc = H5Dread(id, H5T_NATIVE_USHORT, H5S_ALL, H5S_ALL, H5P_DEFAULT,
-                 units.data());
+    rc = H5Dread(id, H5T_NATIVE_USHORT, H5S_ALL, H5S_ALL, H5P_DEFAULT, units.data());
     out = Utf16ToUtf8(units.data(), n);
   } else if (var.type_size == 4) {
     std::vector<uint32_t> cps(n);
-    rc =
-        H5Dread(id, H5T_NATIVE_UINT, H5S_ALL, H5S_ALL, H5P_DEFAULT, cps.data());
+    rc = H5Dread(id, H5T_NATIVE_UINT, H5S_ALL, H5S_ALL, H5P_DEFAULT, cps.data());
     out = Utf32ToUtf8(cps.data(), n);
   } else {
-    return Error(StatusCode::kInvalidArgument, where,
-                 at + "char data of unsupported encoding");
+    return Error(StatusCode::kInvalidArgument, where, at + "char data of unsupported encoding");
   }
-  if (rc < 0)
-    return MatioFailure(StatusCode::kCorruption, where,
-                        at + "cannot read chars", call);
+  if (rc < 0) return MatioFailure(StatusCode::kCorruption, where, at + "cannot read chars", call);
   return out;
 }
 
-StatusOr<std::vector<std::string>> ReadH5CellStrings(const H5Var &cell,
-                                                     const Where &where,
-                                                     const MatioCall &call) {
+StatusOr<std::vector<std::string>> ReadH5CellStrings(const H5Var& cell, const Where& where,
+                                                     const MatioCall& call) {
   if (!cell.is_dataset || cell.class_name != "cell") {
-    return ClassError(cell.class_name.empty() ? "unknown" : cell.class_name,
-                      "cell", where);
+    return ClassError(cell.class_name.empty() ? "unknown" : cell.class_name, "cell", where);
   }
-  if (!IsVector(cell.dims))
-    return ShapeError(cell.dims, "a 1xN or Nx1 cell array", where);
+  if (!IsVector(cell.dims)) return ShapeError(cell.dims, "a 1xN or Nx1 cell array", where);
   const size_t n = cell.empty ? 0 : NumElements(cell.dims);
-  if (n > kMaxCellElements)
-    return TooLarge(n, kMaxCellElements, "cells", where);
+  if (n > kMaxCellElements) return TooLarge(n, kMaxCellElements, "cells", where);
   if (n > 0 && cell.type_class != H5T_REFERENCE) {
-    return Error(StatusCode::kInvalidArgument, where,
-                 "cell stored without object references");
+    return Error(StatusCode::kInvalidArgument, where, "cell stored without object references");
   }
   std::vector<hobj_ref_t> refs(n);
-  if (n > 0 && H5Dread(cell.object.get(), H5T_STD_REF_OBJ, H5S_ALL, H5S_ALL,
-                       H5P_DEFAULT, refs.data()) < 0) {
-    return MatioFailure(StatusCode::kCorruption, where,
-                        "cannot read cell references", call);
+  if (n > 0 &&
+      H5Dread(cell.object.get(), H5T_STD_REF_OBJ, H5S_ALL, H5S_ALL, H5P_DEFAULT, refs.data()) < 0) {
+    return MatioFailure(StatusCode::kCorruption, where, "cannot read cell references", call);
   }
-  // An object reference is the object's file address. A failed dereference of a
-  // corrupt one is reported cleanly but can leave HDF5 1.10's metadata cache
-  // unable to shut down quietly (it prints "infinite loop closing library" at
-  // exit), so addresses outside the file are refused before HDF5 sees them. A
-  // corrupt address inside the file can still do it.
+  // An object reference is the object's file address. A failed dereference of a corrupt one is
+  // reported cleanly but can leave HDF5 1.10's metadata cache unable to shut down quietly (it
+  // prints "infinite loop closing library" at exit), so addresses outside the file are refused
+  // before HDF5 sees them. A corrupt address inside the file can still do it.
   hsize_t file_size = 0;
   {
     H5Id file(n > 0 ? H5Iget_file_id(cell.object.get()) : -1, &H5Fclose);
-    if (n > 0 &&
-        (!file.valid() || H5Fget_filesize(file.get(), &file_size) < 0)) {
-      return MatioFailure(StatusCode::kCorruption, where,
-                          "cannot get the file size", call);
+    if (n > 0 && (!file.valid() || H5Fget_filesize(file.get(), &file_size) < 0)) {
+      return MatioFailure(StatusCode::kCorruption, where, "cannot get the file size", call);
     }
   }
   std::vector<std::string> out;
   out.reserve(n);
   for (size_t i = 0; i < n; ++i) {
     if (refs[i] == 0 || refs[i] >= file_size) {
-      return Error(StatusCode::kCorruption, where,
-                   ElementPrefix(i) + "dangling reference");
+      return Error(StatusCode::kCorruption, where, ElementPrefix(i) + "dangling reference");
     }
-    H5Id element(
-        H5Rdereference2(cell.object.get(), H5P_DEFAULT, H5R_OBJECT, &refs[i]),
-        &H5Oclose);
+    H5Id element(H5Rdereference2(cell.object.get(), H5P_DEFAULT, H5R_OBJECT, &refs[i]), &H5Oclose);
     if (!element.valid()) {
-      return MatioFailure(StatusCode::kCorruption, where,
-                          ElementPrefix(i) + "dangling reference", call);
+      return MatioFailure(StatusCode::kCorruption, where, ElementPrefix(i) + "dangling reference",
+                          call);
     }
     HS_ASSIGN_OR_RETURN(H5Var var, DescribeH5(std::move(element), where, call));
     HS_ASSIGN_OR_RETURN(std::string s, ReadH5CharElement(var, where, i, call));
@@ -964,106 +797,87 @@ StatusOr<std::vector<std::string>> ReadH5CellStrings(const H5Var &cell,
   return out;
 }
 
-// One frame of an H x W (x C) x N dataset, as MATLAB column-major (y fastest)
-// into `out`.
-Status ReadH5FrameSlab(const H5Var &var, size_t frame_dim, int index,
-                       hid_t memtype, void *out, const Where &where,
-                       const MatioCall &call) {
+// One frame of an H x W (x C) x N dataset, as MATLAB column-major (y fastest) into `out`.
+Status ReadH5FrameSlab(const H5Var& var, size_t frame_dim, int index, hid_t memtype, void* out,
+                       const Where& where, const MatioCall& call) {
   const size_t rank = var.dims.size();
   std::vector<hsize_t> start(rank), count(rank);
   for (size_t k = 0; k < rank; ++k) {
-    const size_t h5 = rank - 1 - k; // HDF5 dimensions are MATLAB's reversed
+    const size_t h5 = rank - 1 - k;  // HDF5 dimensions are MATLAB's reversed
     start[h5] = k == frame_dim ? static_cast<hsize_t>(index) : 0;
     count[h5] = k == frame_dim ? 1 : var.dims[k];
   }
   H5Id file_space(H5Dget_space(var.object.get()), &H5Sclose);
-  H5Id memory_space(
-      H5Screate_simple(static_cast<int>(rank), count.data(), nullptr),
-      &H5Sclose);
+  H5Id memory_space(H5Screate_simple(static_cast<int>(rank), count.data(), nullptr), &H5Sclose);
   if (!file_space.valid() || !memory_space.valid() ||
-      H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(),
-                          nullptr, count.data(), nullptr) < 0 ||
-      H5Dread(var.object.get(), memtype, memory_space.get(), file_space.get(),
-              H5P_DEFAULT, out) < 0) {
-    return MatioFailure(StatusCode::kCorruption, where, "cannot read frame",
-                        call);
+      H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(),
+                          nullptr) < 0 ||
+      H5Dread(var.object.get(), memtype, memory_space.get(), file_space.get(), H5P_DEFAULT, out) <
+          0) {
+    return MatioFailure(StatusCode::kCorruption, where, "cannot read frame", call);
   }
   return Status::OK();
 }
 
 // ---------------------------------------------------------------------------------------------
-// Frame checks, shared by reader and writer so that anything written is
-// readable.
+// Frame checks, shared by reader and writer so that anything written is readable.
 
-Status CheckDepthValues(const std::vector<float> &depth, int width,
-                        const Where &where) {
+Status CheckDepthValues(const std::vector<float>& depth, int width, const Where& where) {
   for (size_t i = 0; i < depth.size(); ++i) {
     const float d = depth[i];
-    if (std::isfinite(d) && d >= 0.0f)
-      continue;
+    if (std::isfinite(d) && d >= 0.0f) continue;
     const size_t w = static_cast<size_t>(width);
-    const std::string at = " at (x=" + std::to_string(i % w) +
-                           ", y=" + std::to_string(i / w) + ")";
-    if (std::isnan(d))
-      return Error(StatusCode::kCorruption, where, "NaN depth" + at);
+    const std::string at = " at (x=" + std::to_string(i % w) + ", y=" + std::to_string(i / w) + ")";
+    if (std::isnan(d)) return Error(StatusCode::kCorruption, where, "NaN depth" + at);
     char value[32];
     std::snprintf(value, sizeof(value), "%g", static_cast<double>(d));
     return Error(StatusCode::kCorruption, where,
-                 (d < 0.0f ? "negative depth " : "infinite depth ") +
-                     std::string(value) + at);
+                 (d < 0.0f ? "negative depth " : "infinite depth ") + std::string(value) + at);
   }
   return Status::OK();
 }
 
-Status CheckFrameValues(const NyuImage &frame, size_t num_names,
-                        std::string_view path, int index) {
+Status CheckFrameValues(const NyuImage& frame, size_t num_names, std::string_view path, int index) {
+  HS_RETURN_IF_ERROR(CheckDepthValues(frame.depth, frame.width, Where{path, kDepths, index}));
   HS_RETURN_IF_ERROR(
-      CheckDepthValues(frame.depth, frame.width, Where{path, kDepths, index}));
-  HS_RETURN_IF_ERROR(CheckDepthValues(frame.raw_depth, frame.width,
-                                      Where{path, kRawDepths, index}));
+      CheckDepthValues(frame.raw_depth, frame.width, Where{path, kRawDepths, index}));
   const size_t w = static_cast<size_t>(frame.width);
   for (size_t i = 0; i < frame.labels.size(); ++i) {
-    if (frame.labels[i] <= num_names)
-      continue;
+    if (frame.labels[i] <= num_names) continue;
     return Error(StatusCode::kCorruption, Where{path, kLabels, index},
-                 "label " + std::to_string(frame.labels[i]) + " > " +
-                     std::to_string(num_names) +
-                     " names at (x=" + std::to_string(i % w) +
-                     ", y=" + std::to_string(i / w) + ")");
+                 "label " + std::to_string(frame.labels[i]) + " > " + std::to_string(num_names) +
+                     " names at (x=" + std::to_string(i % w) + ", y=" + std::to_string(i / w) +
+                     ")");
   }
   return Status::OK();
 }
 
 // Column-major H x W (x C) slab <-> row-major [y][x](c).
 template <typename T>
-void ColumnMajorToRowMajor(const T *in, int width, int height, int channels,
-                           T *out) {
+void ColumnMajorToRowMajor(const T* in, int width, int height, int channels, T* out) {
   const size_t plane = static_cast<size_t>(width) * height;
   for (int c = 0; c < channels; ++c) {
     for (int x = 0; x < width; ++x) {
-      const T *column = in + c * plane + static_cast<size_t>(x) * height;
-      T *dst = out + static_cast<size_t>(x) * channels + c;
-      for (int y = 0; y < height; ++y)
-        dst[static_cast<size_t>(y) * width * channels] = column[y];
+      const T* column = in + c * plane + static_cast<size_t>(x) * height;
+      T* dst = out + static_cast<size_t>(x) * channels + c;
+      for (int y = 0; y < height; ++y) dst[static_cast<size_t>(y) * width * channels] = column[y];
     }
   }
 }
 
 template <typename T>
-void RowMajorToColumnMajor(const T *in, int width, int height, int channels,
-                           T *out) {
+void RowMajorToColumnMajor(const T* in, int width, int height, int channels, T* out) {
   const size_t plane = static_cast<size_t>(width) * height;
   for (int c = 0; c < channels; ++c) {
     for (int x = 0; x < width; ++x) {
-      T *column = out + c * plane + static_cast<size_t>(x) * height;
-      const T *src = in + static_cast<size_t>(x) * channels + c;
-      for (int y = 0; y < height; ++y)
-        column[y] = src[static_cast<size_t>(y) * width * channels];
+      T* column = out + c * plane + static_cast<size_t>(x) * height;
+      const T* src = in + static_cast<size_t>(x) * channels + c;
+      for (int y = 0; y < height; ++y) column[y] = src[static_cast<size_t>(y) * width * channels];
     }
   }
 }
 
-} // namespace
+}  // namespace
 
 void SetMatioLogHook(MatioLogHook hook) { g_log_hook.store(hook); }
 
@@ -1083,50 +897,39 @@ struct NyuMatReader::State {
   H5Id file;
   H5Var images, depths, raw_depths, labels, instances;
 
-  // Column-major staging for one frame; only used under the library mutex,
-  // hence mutable.
+  // Column-major staging for one frame; only used under the library mutex, hence mutable.
   mutable std::vector<uint8_t> u8_scratch;
   mutable std::vector<float> f32_scratch;
   mutable std::vector<uint16_t> u16_scratch;
 
   ~State() {
-    if (!file.valid())
-      return;
+    if (!file.valid()) return;
     MatioCall call;
-    for (H5Var *var : {&images, &depths, &raw_depths, &labels, &instances})
-      var->object.Reset();
+    for (H5Var* var : {&images, &depths, &raw_depths, &labels, &instances}) var->object.Reset();
     file.Reset();
   }
 };
 
-NyuMatReader::NyuMatReader(std::unique_ptr<State> state)
-    : state_(std::move(state)) {}
-NyuMatReader::NyuMatReader(NyuMatReader &&) noexcept = default;
-NyuMatReader &NyuMatReader::operator=(NyuMatReader &&) noexcept = default;
+NyuMatReader::NyuMatReader(std::unique_ptr<State> state) : state_(std::move(state)) {}
+NyuMatReader::NyuMatReader(NyuMatReader&&) noexcept = default;
+NyuMatReader& NyuMatReader::operator=(NyuMatReader&&) noexcept = default;
 NyuMatReader::~NyuMatReader() = default;
 
-const std::string &NyuMatReader::path() const { return state_->path; }
+const std::string& NyuMatReader::path() const { return state_->path; }
 int NyuMatReader::num_frames() const { return state_->num_frames; }
 int NyuMatReader::width() const { return state_->width; }
 int NyuMatReader::height() const { return state_->height; }
-const std::vector<std::string> &NyuMatReader::names() const {
-  return state_->names;
-}
-const std::vector<std::string> &NyuMatReader::scenes() const {
-  return state_->scenes;
-}
-const std::vector<std::string> &NyuMatReader::scene_types() const {
-  return state_->scene_types;
-}
+const std::vector<std::string>& NyuMatReader::names() const { return state_->names; }
+const std::vector<std::string>& NyuMatReader::scenes() const { return state_->scenes; }
+const std::vector<std::string>& NyuMatReader::scene_types() const { return state_->scene_types; }
 
-StatusOr<NyuMatReader> NyuMatReader::Open(const std::string &path) {
+StatusOr<NyuMatReader> NyuMatReader::Open(const std::string& path) {
   HS_ASSIGN_OR_RETURN(const MatVersion version, SniffMatVersion(path));
   if (version != MatVersion::kV73) {
     return Error(StatusCode::kInvalidArgument, Where{path},
                  "MAT v5 file; the NYU labeled layout is MATLAB v7.3 (HDF5)");
   }
-  // On an early return `state` outlives `call`; ~State takes the lock again to
-  // release handles.
+  // On an early return `state` outlives `call`; ~State takes the lock again to release handles.
   auto state = std::make_unique<State>();
   state->path = path;
   {
@@ -1137,11 +940,9 @@ StatusOr<NyuMatReader> NyuMatReader::Open(const std::string &path) {
     // images fixes H, W and N for everything else.
     Where where{path, kImages};
     HS_ASSIGN_OR_RETURN(state->images, OpenH5Var(file, where, call));
-    const H5Var &images = state->images;
-    HS_RETURN_IF_ERROR(
-        CheckH5Numeric(images, "uint8", H5T_INTEGER, 1, false, "uint8", where));
-    const size_t h = Dim(images.dims, 0), w = Dim(images.dims, 1),
-                 n = Dim(images.dims, 3);
+    const H5Var& images = state->images;
+    HS_RETURN_IF_ERROR(CheckH5Numeric(images, "uint8", H5T_INTEGER, 1, false, "uint8", where));
+    const size_t h = Dim(images.dims, 0), w = Dim(images.dims, 1), n = Dim(images.dims, 3);
     if (images.empty || images.dims.size() < 3 || images.dims.size() > 4 ||
         Dim(images.dims, 2) != 3 || h == 0 || w == 0 || n == 0) {
       return ShapeError(images.dims, "HxWx3xN", where);
@@ -1149,34 +950,29 @@ StatusOr<NyuMatReader> NyuMatReader::Open(const std::string &path) {
     if (h > 65535 || w > 65535 || h * w > kMaxFramePixels) {
       return TooLarge(h * w, kMaxFramePixels, "pixels a frame", where);
     }
-    if (n > kMaxFrames)
-      return TooLarge(n, kMaxFrames, "frames", where);
+    if (n > kMaxFrames) return TooLarge(n, kMaxFrames, "frames", where);
     state->height = static_cast<int>(h);
     state->width = static_cast<int>(w);
     state->num_frames = static_cast<int>(n);
     const std::string hwn = ShapeString({h, w, n}) + " (HxWxN of 'images')";
 
     struct Plane {
-      const char *name;
-      H5Var *var;
-      const char *class_name;
+      const char* name;
+      H5Var* var;
+      const char* class_name;
       H5T_class_t type_class;
       size_t type_size;
-      const char *class_text;
+      const char* class_text;
     };
-    for (const Plane &plane :
-         {Plane{kDepths, &state->depths, "single", H5T_FLOAT, 4,
-                "single (float32)"},
-          Plane{kRawDepths, &state->raw_depths, "single", H5T_FLOAT, 4,
-                "single (float32)"},
+    for (const Plane& plane :
+         {Plane{kDepths, &state->depths, "single", H5T_FLOAT, 4, "single (float32)"},
+          Plane{kRawDepths, &state->raw_depths, "single", H5T_FLOAT, 4, "single (float32)"},
           Plane{kLabels, &state->labels, "uint16", H5T_INTEGER, 2, "uint16"},
-          Plane{kInstances, &state->instances, "uint8", H5T_INTEGER, 1,
-                "uint8"}}) {
+          Plane{kInstances, &state->instances, "uint8", H5T_INTEGER, 1, "uint8"}}) {
       where.variable = plane.name;
       HS_ASSIGN_OR_RETURN(*plane.var, OpenH5Var(file, where, call));
-      HS_RETURN_IF_ERROR(CheckH5Numeric(*plane.var, plane.class_name,
-                                        plane.type_class, plane.type_size,
-                                        false, plane.class_text, where));
+      HS_RETURN_IF_ERROR(CheckH5Numeric(*plane.var, plane.class_name, plane.type_class,
+                                        plane.type_size, false, plane.class_text, where));
       if (plane.var->empty || !HasShape(plane.var->dims, {h, w, n})) {
         return ShapeError(plane.var->dims, hwn, where);
       }
@@ -1185,48 +981,43 @@ StatusOr<NyuMatReader> NyuMatReader::Open(const std::string &path) {
     where.variable = kAccelData;
     {
       HS_ASSIGN_OR_RETURN(H5Var accel, OpenH5Var(file, where, call));
-      HS_RETURN_IF_ERROR(CheckH5Numeric(accel, "single", H5T_FLOAT, 4, false,
-                                        "single (float32)", where));
+      HS_RETURN_IF_ERROR(
+          CheckH5Numeric(accel, "single", H5T_FLOAT, 4, false, "single (float32)", where));
       if (accel.empty || !HasShape(accel.dims, {n, 4})) {
-        return ShapeError(accel.dims,
-                          ShapeString({n, 4}) + " (N of 'images' x 4)", where);
+        return ShapeError(accel.dims, ShapeString({n, 4}) + " (N of 'images' x 4)", where);
       }
       // MATLAB's N x 4 is HDF5's 4 x N: row k holds component k of every frame.
       std::vector<float> data(n * 4);
-      if (H5Dread(accel.object.get(), H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL,
-                  H5P_DEFAULT, data.data()) < 0) {
-        return MatioFailure(StatusCode::kCorruption, where, "cannot read data",
-                            call);
+      if (H5Dread(accel.object.get(), H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT,
+                  data.data()) < 0) {
+        return MatioFailure(StatusCode::kCorruption, where, "cannot read data", call);
       }
       state->accel.resize(n);
       for (size_t i = 0; i < n; ++i) {
-        for (size_t k = 0; k < 4; ++k)
-          state->accel[i][k] = data[i + n * k];
+        for (size_t k = 0; k < 4; ++k) state->accel[i][k] = data[i + n * k];
       }
     }
 
     struct Strings {
-      const char *name;
-      std::vector<std::string> *out;
-      size_t expected; // 0: any count
+      const char* name;
+      std::vector<std::string>* out;
+      size_t expected;  // 0: any count
     };
-    for (const Strings &strings :
-         {Strings{kNames, &state->names, 0},
-          Strings{kScenes, &state->scenes, n},
+    for (const Strings& strings :
+         {Strings{kNames, &state->names, 0}, Strings{kScenes, &state->scenes, n},
           Strings{kSceneTypes, &state->scene_types, n}}) {
       where.variable = strings.name;
       HS_ASSIGN_OR_RETURN(H5Var cell, OpenH5Var(file, where, call));
       HS_ASSIGN_OR_RETURN(*strings.out, ReadH5CellStrings(cell, where, call));
       const size_t got = strings.out->size();
       if (strings.expected != 0 && got != strings.expected) {
-        return Error(StatusCode::kInvalidArgument, where,
-                     std::to_string(got) + " strings, expected " +
-                         std::to_string(n) + " (N of 'images')");
+        return Error(
+            StatusCode::kInvalidArgument, where,
+            std::to_string(got) + " strings, expected " + std::to_string(n) + " (N of 'images')");
       }
       if (strings.expected == 0 && (got == 0 || got > kMaxNames)) {
         return Error(StatusCode::kInvalidArgument, where,
-                     std::to_string(got) + " names, expected 1.." +
-                         std::to_string(kMaxNames));
+                     std::to_string(got) + " names, expected 1.." + std::to_string(kMaxNames));
       }
     }
   }
@@ -1239,8 +1030,8 @@ StatusOr<NyuImage> NyuMatReader::ReadFrame(int index) const {
   return frame;
 }
 
-Status NyuMatReader::ReadFrameInto(int index, NyuImage *out) const {
-  const State &s = *state_;
+Status NyuMatReader::ReadFrameInto(int index, NyuImage* out) const {
+  const State& s = *state_;
   if (index < 0 || index >= s.num_frames) {
     return Error(StatusCode::kInvalidArgument, Where{s.path},
                  "frame " + std::to_string(static_cast<long long>(index) + 1) +
@@ -1264,28 +1055,24 @@ Status NyuMatReader::ReadFrameInto(int index, NyuImage *out) const {
     s.f32_scratch.resize(pixels);
     s.u16_scratch.resize(pixels);
 
-    HS_RETURN_IF_ERROR(ReadH5FrameSlab(s.images, 3, index, H5T_NATIVE_UINT8,
-                                       s.u8_scratch.data(),
+    HS_RETURN_IF_ERROR(ReadH5FrameSlab(s.images, 3, index, H5T_NATIVE_UINT8, s.u8_scratch.data(),
                                        Where{s.path, kImages, index}, call));
     ColumnMajorToRowMajor(s.u8_scratch.data(), w, h, 3, out->rgb.data());
 
-    HS_RETURN_IF_ERROR(ReadH5FrameSlab(s.depths, 2, index, H5T_NATIVE_FLOAT,
-                                       s.f32_scratch.data(),
+    HS_RETURN_IF_ERROR(ReadH5FrameSlab(s.depths, 2, index, H5T_NATIVE_FLOAT, s.f32_scratch.data(),
                                        Where{s.path, kDepths, index}, call));
     ColumnMajorToRowMajor(s.f32_scratch.data(), w, h, 1, out->depth.data());
 
     HS_RETURN_IF_ERROR(ReadH5FrameSlab(s.raw_depths, 2, index, H5T_NATIVE_FLOAT,
-                                       s.f32_scratch.data(),
-                                       Where{s.path, kRawDepths, index}, call));
+                                       s.f32_scratch.data(), Where{s.path, kRawDepths, index},
+                                       call));
     ColumnMajorToRowMajor(s.f32_scratch.data(), w, h, 1, out->raw_depth.data());
 
-    HS_RETURN_IF_ERROR(ReadH5FrameSlab(s.labels, 2, index, H5T_NATIVE_UINT16,
-                                       s.u16_scratch.data(),
+    HS_RETURN_IF_ERROR(ReadH5FrameSlab(s.labels, 2, index, H5T_NATIVE_UINT16, s.u16_scratch.data(),
                                        Where{s.path, kLabels, index}, call));
     ColumnMajorToRowMajor(s.u16_scratch.data(), w, h, 1, out->labels.data());
 
-    HS_RETURN_IF_ERROR(ReadH5FrameSlab(s.instances, 2, index, H5T_NATIVE_UINT8,
-                                       s.u8_scratch.data(),
+    HS_RETURN_IF_ERROR(ReadH5FrameSlab(s.instances, 2, index, H5T_NATIVE_UINT8, s.u8_scratch.data(),
                                        Where{s.path, kInstances, index}, call));
     ColumnMajorToRowMajor(s.u8_scratch.data(), w, h, 1, out->instances.data());
   }
@@ -1307,8 +1094,8 @@ struct NyuMatWriter::State {
   std::vector<std::array<float, 4>> accel;
   int num_frames = 0;
   bool closed = false;
-  // Set when an append failed half-way: the variables may now disagree on N, so
-  // the file is abandoned rather than finished.
+  // Set when an append failed half-way: the variables may now disagree on N, so the file is
+  // abandoned rather than finished.
   bool broken = false;
 
   MatFile mat;
@@ -1317,8 +1104,7 @@ struct NyuMatWriter::State {
   std::vector<uint16_t> u16_scratch;
 
   ~State() {
-    if (mat == nullptr)
-      return;
+    if (mat == nullptr) return;
     {
       MatioCall call;
       mat.reset();
@@ -1328,31 +1114,26 @@ struct NyuMatWriter::State {
   }
 };
 
-NyuMatWriter::NyuMatWriter(std::unique_ptr<State> state)
-    : state_(std::move(state)) {}
-NyuMatWriter::NyuMatWriter(NyuMatWriter &&) noexcept = default;
-NyuMatWriter &NyuMatWriter::operator=(NyuMatWriter &&) noexcept = default;
+NyuMatWriter::NyuMatWriter(std::unique_ptr<State> state) : state_(std::move(state)) {}
+NyuMatWriter::NyuMatWriter(NyuMatWriter&&) noexcept = default;
+NyuMatWriter& NyuMatWriter::operator=(NyuMatWriter&&) noexcept = default;
 NyuMatWriter::~NyuMatWriter() = default;
 
 int NyuMatWriter::num_frames() const { return state_->num_frames; }
 
-StatusOr<NyuMatWriter>
-NyuMatWriter::Create(const std::string &path, int width, int height,
-                     std::vector<std::string> names,
-                     const NyuMatWriterOptions &options) {
+StatusOr<NyuMatWriter> NyuMatWriter::Create(const std::string& path, int width, int height,
+                                            std::vector<std::string> names,
+                                            const NyuMatWriterOptions& options) {
   if (width <= 0 || height <= 0 || width > 65535 || height > 65535 ||
-      static_cast<size_t>(width) * static_cast<size_t>(height) >
-          kMaxFramePixels) {
+      static_cast<size_t>(width) * static_cast<size_t>(height) > kMaxFramePixels) {
     return Error(StatusCode::kInvalidArgument, Where{path},
-                 "frame size " + std::to_string(width) + "x" +
-                     std::to_string(height) +
+                 "frame size " + std::to_string(width) + "x" + std::to_string(height) +
                      " out of range (sides up to 65535, at most " +
                      std::to_string(kMaxFramePixels) + " pixels)");
   }
   if (names.empty() || names.size() > kMaxNames) {
     return Error(StatusCode::kInvalidArgument, Where{path, kNames},
-                 std::to_string(names.size()) + " names, expected 1.." +
-                     std::to_string(kMaxNames));
+                 std::to_string(names.size()) + " names, expected 1.." + std::to_string(kMaxNames));
   }
   auto state = std::make_unique<State>();
   state->path = path;
@@ -1363,8 +1144,7 @@ NyuMatWriter::Create(const std::string &path, int width, int height,
   state->names = std::move(names);
   {
     MatioCall call;
-    state->mat.reset(
-        Mat_CreateVer(state->partial_path.c_str(), nullptr, MAT_FT_MAT73));
+    state->mat.reset(Mat_CreateVer(state->partial_path.c_str(), nullptr, MAT_FT_MAT73));
     if (state->mat == nullptr) {
       return MatioFailure(StatusCode::kIOError, Where{state->partial_path},
                           "cannot create MAT v7.3 file", call);
@@ -1375,103 +1155,80 @@ NyuMatWriter::Create(const std::string &path, int width, int height,
 
 namespace {
 
-// Appends one frame of an H x W (x C) variable along its last MATLAB dimension.
-// matio sizes the HDF5 chunks from this first slab (at most 4096 elements,
-// power-of-two sides); there is no option to choose them.
-Status AppendSlab(mat_t *mat, const char *name, matio_classes class_type,
-                  matio_types data_type,
-                  std::initializer_list<size_t> frame_dims, void *data,
-                  matio_compression compress, const Where &where,
-                  const MatioCall &call) {
+// Appends one frame of an H x W (x C) variable along its last MATLAB dimension. matio sizes the
+// HDF5 chunks from this first slab (at most 4096 elements, power-of-two sides); there is no
+// option to choose them.
+Status AppendSlab(mat_t* mat, const char* name, matio_classes class_type, matio_types data_type,
+                  std::initializer_list<size_t> frame_dims, void* data, matio_compression compress,
+                  const Where& where, const MatioCall& call) {
   size_t dims[4];
   int rank = 0;
-  for (size_t d : frame_dims)
-    dims[rank++] = d;
+  for (size_t d : frame_dims) dims[rank++] = d;
   dims[rank++] = 1;
-  MatVar var(Mat_VarCreate(name, class_type, data_type, rank, dims, data,
-                           MAT_F_DONT_COPY_DATA));
+  MatVar var(Mat_VarCreate(name, class_type, data_type, rank, dims, data, MAT_F_DONT_COPY_DATA));
   if (var == nullptr) {
-    return MatioFailure(StatusCode::kInternal, where, "cannot create variable",
-                        call);
+    return MatioFailure(StatusCode::kInternal, where, "cannot create variable", call);
   }
   const int rc = Mat_VarWriteAppend(mat, var.get(), compress, rank);
-  if (rc != 0)
-    return MatioFailure(StatusCode::kIOError, where, "cannot append frame",
-                        call, rc);
+  if (rc != 0) return MatioFailure(StatusCode::kIOError, where, "cannot append frame", call, rc);
   return Status::OK();
 }
 
-Status CheckSize(size_t got, size_t expected, const char *field,
-                 const Where &where, const std::string &shape) {
-  if (got == expected)
-    return Status::OK();
+Status CheckSize(size_t got, size_t expected, const char* field, const Where& where,
+                 const std::string& shape) {
+  if (got == expected) return Status::OK();
   return Error(StatusCode::kInvalidArgument, where,
-               std::string(field) + " has " + std::to_string(got) +
-                   " values, expected " + std::to_string(expected) + " (" +
-                   shape + ")");
+               std::string(field) + " has " + std::to_string(got) + " values, expected " +
+                   std::to_string(expected) + " (" + shape + ")");
 }
 
 // A 1 x n cell of char row vectors, written in one go.
-Status WriteStringCell(mat_t *mat, const char *name,
-                       const std::vector<std::string> &strings,
-                       const Where &where, const MatioCall &call) {
+Status WriteStringCell(mat_t* mat, const char* name, const std::vector<std::string>& strings,
+                       const Where& where, const MatioCall& call) {
   size_t dims[2] = {1, strings.size()};
   MatVar cell(Mat_VarCreate(name, MAT_C_CELL, MAT_T_CELL, 2, dims, nullptr, 0));
   if (cell == nullptr || cell->data == nullptr) {
-    return MatioFailure(StatusCode::kInternal, where, "cannot create cell",
-                        call);
+    return MatioFailure(StatusCode::kInternal, where, "cannot create cell", call);
   }
   for (size_t i = 0; i < strings.size(); ++i) {
     std::vector<uint16_t> units = Utf8ToUtf16(strings[i]);
     size_t char_dims[2] = {1, units.size()};
-    // UTF-16 code units, as MATLAB itself stores char; matio copies the data
-    // (opt 0).
-    matvar_t *chars =
-        Mat_VarCreate(nullptr, MAT_C_CHAR, MAT_T_UINT16, 2, char_dims,
-                      units.empty() ? nullptr : units.data(), 0);
+    // UTF-16 code units, as MATLAB itself stores char; matio copies the data (opt 0).
+    matvar_t* chars = Mat_VarCreate(nullptr, MAT_C_CHAR, MAT_T_UINT16, 2, char_dims,
+                                    units.empty() ? nullptr : units.data(), 0);
     if (chars == nullptr) {
-      return MatioFailure(StatusCode::kInternal, where, "cannot create string",
-                          call);
+      return MatioFailure(StatusCode::kInternal, where, "cannot create string", call);
     }
     Mat_VarSetCell(cell.get(), static_cast<int>(i), chars);
   }
   const int rc = Mat_VarWrite(mat, cell.get(), MAT_COMPRESSION_NONE);
-  if (rc != 0)
-    return MatioFailure(StatusCode::kIOError, where, "cannot write", call, rc);
+  if (rc != 0) return MatioFailure(StatusCode::kIOError, where, "cannot write", call, rc);
   return Status::OK();
 }
 
-} // namespace
+}  // namespace
 
-Status NyuMatWriter::Append(const NyuImage &frame) {
-  State &s = *state_;
+Status NyuMatWriter::Append(const NyuImage& frame) {
+  State& s = *state_;
   const int index = s.num_frames;
   const Where where{s.path, "", index};
-  if (s.closed)
-    return Error(StatusCode::kFailedPrecondition, Where{s.path},
-                 "writer is closed");
+  if (s.closed) return Error(StatusCode::kFailedPrecondition, Where{s.path}, "writer is closed");
   if (s.broken) {
-    return Error(StatusCode::kFailedPrecondition, Where{s.path},
-                 "an earlier append failed");
+    return Error(StatusCode::kFailedPrecondition, Where{s.path}, "an earlier append failed");
   }
   if (frame.width != s.width || frame.height != s.height) {
     return Error(StatusCode::kInvalidArgument, where,
-                 "frame size " + std::to_string(frame.width) + "x" +
-                     std::to_string(frame.height) + ", expected " +
-                     std::to_string(s.width) + "x" + std::to_string(s.height));
+                 "frame size " + std::to_string(frame.width) + "x" + std::to_string(frame.height) +
+                     ", expected " + std::to_string(s.width) + "x" + std::to_string(s.height));
   }
   const int w = s.width, h = s.height;
   const size_t pixels = static_cast<size_t>(w) * h;
   const std::string wh = std::to_string(w) + "x" + std::to_string(h);
-  HS_RETURN_IF_ERROR(
-      CheckSize(frame.rgb.size(), pixels * 3, "rgb", where, wh + "x3"));
+  HS_RETURN_IF_ERROR(CheckSize(frame.rgb.size(), pixels * 3, "rgb", where, wh + "x3"));
   HS_RETURN_IF_ERROR(CheckSize(frame.depth.size(), pixels, "depth", where, wh));
-  HS_RETURN_IF_ERROR(
-      CheckSize(frame.raw_depth.size(), pixels, "raw_depth", where, wh));
-  HS_RETURN_IF_ERROR(
-      CheckSize(frame.labels.size(), pixels, "labels", where, wh));
-  HS_RETURN_IF_ERROR(
-      CheckSize(frame.instances.size(), pixels, "instances", where, wh));
+  HS_RETURN_IF_ERROR(CheckSize(frame.raw_depth.size(), pixels, "raw_depth", where, wh));
+  HS_RETURN_IF_ERROR(CheckSize(frame.labels.size(), pixels, "labels", where, wh));
+  HS_RETURN_IF_ERROR(CheckSize(frame.instances.size(), pixels, "instances", where, wh));
   if (s.options.check_values) {
     HS_RETURN_IF_ERROR(CheckFrameValues(frame, s.names.size(), s.path, index));
   }
@@ -1482,32 +1239,31 @@ Status NyuMatWriter::Append(const NyuImage &frame) {
   s.broken = true;
   {
     MatioCall call;
-    mat_t *mat = s.mat.get();
+    mat_t* mat = s.mat.get();
     s.u8_scratch.resize(pixels * 3);
     s.f32_scratch.resize(pixels);
     s.u16_scratch.resize(pixels);
 
     RowMajorToColumnMajor(frame.rgb.data(), w, h, 3, s.u8_scratch.data());
-    HS_RETURN_IF_ERROR(AppendSlab(mat, kImages, MAT_C_UINT8, MAT_T_UINT8,
-                                  {hh, ww, 3}, s.u8_scratch.data(), compress,
-                                  Where{s.path, kImages, index}, call));
+    HS_RETURN_IF_ERROR(AppendSlab(mat, kImages, MAT_C_UINT8, MAT_T_UINT8, {hh, ww, 3},
+                                  s.u8_scratch.data(), compress, Where{s.path, kImages, index},
+                                  call));
     RowMajorToColumnMajor(frame.depth.data(), w, h, 1, s.f32_scratch.data());
-    HS_RETURN_IF_ERROR(AppendSlab(mat, kDepths, MAT_C_SINGLE, MAT_T_SINGLE,
-                                  {hh, ww}, s.f32_scratch.data(), compress,
-                                  Where{s.path, kDepths, index}, call));
-    RowMajorToColumnMajor(frame.raw_depth.data(), w, h, 1,
-                          s.f32_scratch.data());
-    HS_RETURN_IF_ERROR(AppendSlab(mat, kRawDepths, MAT_C_SINGLE, MAT_T_SINGLE,
-                                  {hh, ww}, s.f32_scratch.data(), compress,
-                                  Where{s.path, kRawDepths, index}, call));
+    HS_RETURN_IF_ERROR(AppendSlab(mat, kDepths, MAT_C_SINGLE, MAT_T_SINGLE, {hh, ww},
+                                  s.f32_scratch.data(), compress, Where{s.path, kDepths, index},
+                                  call));
+    RowMajorToColumnMajor(frame.raw_depth.data(), w, h, 1, s.f32_scratch.data());
+    HS_RETURN_IF_ERROR(AppendSlab(mat, kRawDepths, MAT_C_SINGLE, MAT_T_SINGLE, {hh, ww},
+                                  s.f32_scratch.data(), compress, Where{s.path, kRawDepths, index},
+                                  call));
     RowMajorToColumnMajor(frame.labels.data(), w, h, 1, s.u16_scratch.data());
-    HS_RETURN_IF_ERROR(AppendSlab(mat, kLabels, MAT_C_UINT16, MAT_T_UINT16,
-                                  {hh, ww}, s.u16_scratch.data(), compress,
-                                  Where{s.path, kLabels, index}, call));
+    HS_RETURN_IF_ERROR(AppendSlab(mat, kLabels, MAT_C_UINT16, MAT_T_UINT16, {hh, ww},
+                                  s.u16_scratch.data(), compress, Where{s.path, kLabels, index},
+                                  call));
     RowMajorToColumnMajor(frame.instances.data(), w, h, 1, s.u8_scratch.data());
-    HS_RETURN_IF_ERROR(AppendSlab(mat, kInstances, MAT_C_UINT8, MAT_T_UINT8,
-                                  {hh, ww}, s.u8_scratch.data(), compress,
-                                  Where{s.path, kInstances, index}, call));
+    HS_RETURN_IF_ERROR(AppendSlab(mat, kInstances, MAT_C_UINT8, MAT_T_UINT8, {hh, ww},
+                                  s.u8_scratch.data(), compress, Where{s.path, kInstances, index},
+                                  call));
   }
   s.broken = false;
   s.scenes.push_back(frame.scene);
@@ -1518,55 +1274,45 @@ Status NyuMatWriter::Append(const NyuImage &frame) {
 }
 
 Status NyuMatWriter::Close() {
-  State &s = *state_;
-  if (s.closed)
-    return Error(StatusCode::kFailedPrecondition, Where{s.path},
-                 "writer is closed");
+  State& s = *state_;
+  if (s.closed) return Error(StatusCode::kFailedPrecondition, Where{s.path}, "writer is closed");
   s.closed = true;
   if (s.broken) {
-    return Error(StatusCode::kFailedPrecondition, Where{s.path},
-                 "an earlier append failed");
+    return Error(StatusCode::kFailedPrecondition, Where{s.path}, "an earlier append failed");
   }
   if (s.num_frames == 0) {
-    return Error(StatusCode::kFailedPrecondition, Where{s.path},
-                 "no frames appended");
+    return Error(StatusCode::kFailedPrecondition, Where{s.path}, "no frames appended");
   }
   {
     MatioCall call;
-    mat_t *mat = s.mat.get();
+    mat_t* mat = s.mat.get();
     const size_t n = static_cast<size_t>(s.num_frames);
     std::vector<float> accel(n * 4);
     for (size_t i = 0; i < n; ++i) {
-      for (size_t k = 0; k < 4; ++k)
-        accel[i + n * k] = s.accel[i][k];
+      for (size_t k = 0; k < 4; ++k) accel[i + n * k] = s.accel[i][k];
     }
     size_t dims[2] = {n, 4};
     const Where accel_where{s.path, kAccelData};
-    MatVar var(Mat_VarCreate(kAccelData, MAT_C_SINGLE, MAT_T_SINGLE, 2, dims,
-                             accel.data(), MAT_F_DONT_COPY_DATA));
+    MatVar var(Mat_VarCreate(kAccelData, MAT_C_SINGLE, MAT_T_SINGLE, 2, dims, accel.data(),
+                             MAT_F_DONT_COPY_DATA));
     if (var == nullptr) {
-      return MatioFailure(StatusCode::kInternal, accel_where,
-                          "cannot create variable", call);
+      return MatioFailure(StatusCode::kInternal, accel_where, "cannot create variable", call);
     }
     const int rc = Mat_VarWrite(mat, var.get(), MAT_COMPRESSION_NONE);
-    if (rc != 0)
-      return MatioFailure(StatusCode::kIOError, accel_where, "cannot write",
-                          call, rc);
+    if (rc != 0) return MatioFailure(StatusCode::kIOError, accel_where, "cannot write", call, rc);
     var.reset();
 
+    HS_RETURN_IF_ERROR(WriteStringCell(mat, kNames, s.names, Where{s.path, kNames}, call));
+    HS_RETURN_IF_ERROR(WriteStringCell(mat, kScenes, s.scenes, Where{s.path, kScenes}, call));
     HS_RETURN_IF_ERROR(
-        WriteStringCell(mat, kNames, s.names, Where{s.path, kNames}, call));
-    HS_RETURN_IF_ERROR(
-        WriteStringCell(mat, kScenes, s.scenes, Where{s.path, kScenes}, call));
-    HS_RETURN_IF_ERROR(WriteStringCell(mat, kSceneTypes, s.scene_types,
-                                       Where{s.path, kSceneTypes}, call));
+        WriteStringCell(mat, kSceneTypes, s.scene_types, Where{s.path, kSceneTypes}, call));
 
     const int close_rc = Mat_Close(s.mat.release());
     if (close_rc != 0) {
       std::error_code ec;
       std::filesystem::remove(s.partial_path, ec);
-      return MatioFailure(StatusCode::kIOError, Where{s.partial_path},
-                          "cannot close", call, close_rc);
+      return MatioFailure(StatusCode::kIOError, Where{s.partial_path}, "cannot close", call,
+                          close_rc);
     }
   }
   return MoveIntoPlace(s.partial_path, s.path);
@@ -1575,8 +1321,8 @@ Status NyuMatWriter::Close() {
 // =============================================================================================
 // Small files: cell strings, numeric vectors, splits, class mapping.
 
-StatusOr<std::vector<std::string>>
-ReadCellStrings(const std::string &path, const std::string &variable) {
+StatusOr<std::vector<std::string>> ReadCellStrings(const std::string& path,
+                                                   const std::string& variable) {
   HS_ASSIGN_OR_RETURN(const MatVersion version, SniffMatVersion(path));
   const Where where{path, variable};
   MatioCall call;
@@ -1590,8 +1336,8 @@ ReadCellStrings(const std::string &path, const std::string &variable) {
   return Mat5CellToStrings(var.get(), where);
 }
 
-StatusOr<std::vector<double>> ReadNumericVector(const std::string &path,
-                                                const std::string &variable) {
+StatusOr<std::vector<double>> ReadNumericVector(const std::string& path,
+                                                const std::string& variable) {
   HS_ASSIGN_OR_RETURN(const MatVersion version, SniffMatVersion(path));
   const Where where{path, variable};
   MatioCall call;
@@ -1605,35 +1351,30 @@ StatusOr<std::vector<double>> ReadNumericVector(const std::string &path,
   return Mat5VectorAsDoubles(var.get(), where);
 }
 
-StatusOr<NumericMatrix> ReadNumericMatrix(const std::string &path,
-                                          const std::string &variable) {
+StatusOr<NumericMatrix> ReadNumericMatrix(const std::string& path, const std::string& variable) {
   HS_ASSIGN_OR_RETURN(const MatVersion version, SniffMatVersion(path));
   const Where where{path, variable};
   if (version == MatVersion::kV73)
-    return Error(StatusCode::kInvalidArgument, where,
-                 "matrices are read from MAT v5 files only");
+    return Error(StatusCode::kInvalidArgument, where, "matrices are read from MAT v5 files only");
   MatioCall call;
   HS_ASSIGN_OR_RETURN(MatFile mat, OpenMat5(path, call));
   HS_ASSIGN_OR_RETURN(MatVar var, ReadMat5Variable(mat.get(), where, call));
   const Dims dims = DimsOf(var.get());
-  if (dims.size() != 2)
-    return ShapeError(dims, "a 2-D matrix", where);
-  HS_ASSIGN_OR_RETURN(std::vector<double> column_major,
-                      Mat5NumericValues(var.get(), where));
+  if (dims.size() != 2) return ShapeError(dims, "a 2-D matrix", where);
+  HS_ASSIGN_OR_RETURN(std::vector<double> column_major, Mat5NumericValues(var.get(), where));
   NumericMatrix m;
   m.rows = static_cast<int64_t>(dims[0]);
   m.cols = static_cast<int64_t>(dims[1]);
   m.values.resize(column_major.size());
   for (int64_t r = 0; r < m.rows; ++r)
-    for (int64_t c = 0; c < m.cols; ++c)
-      m.values[r * m.cols + c] = column_major[c * m.rows + r];
+    for (int64_t c = 0; c < m.cols; ++c) m.values[r * m.cols + c] = column_major[c * m.rows + r];
   return m;
 }
 
 namespace {
 
-StatusOr<std::vector<int>> ToIndices(const std::vector<double> &values,
-                                     const Where &where, int num_frames) {
+StatusOr<std::vector<int>> ToIndices(const std::vector<double>& values, const Where& where,
+                                     int num_frames) {
   std::vector<int> out;
   out.reserve(values.size());
   std::set<int> seen;
@@ -1648,9 +1389,9 @@ StatusOr<std::vector<int>> ToIndices(const std::vector<double> &values,
     }
     const int index = static_cast<int>(v);
     if (num_frames > 0 && index > num_frames) {
-      return Error(StatusCode::kCorruption, where,
-                   at + "index " + std::to_string(index) + " > " +
-                       std::to_string(num_frames) + " frames");
+      return Error(
+          StatusCode::kCorruption, where,
+          at + "index " + std::to_string(index) + " > " + std::to_string(num_frames) + " frames");
     }
     if (!seen.insert(index).second) {
       return Error(StatusCode::kCorruption, where,
@@ -1661,87 +1402,73 @@ StatusOr<std::vector<int>> ToIndices(const std::vector<double> &values,
   return out;
 }
 
-} // namespace
+}  // namespace
 
-StatusOr<NyuSplits> ReadNyuSplits(const std::string &path, int num_frames) {
-  HS_ASSIGN_OR_RETURN(const std::vector<double> train,
-                      ReadNumericVector(path, kTrainNdxs));
-  HS_ASSIGN_OR_RETURN(const std::vector<double> test,
-                      ReadNumericVector(path, kTestNdxs));
+StatusOr<NyuSplits> ReadNyuSplits(const std::string& path, int num_frames) {
+  HS_ASSIGN_OR_RETURN(const std::vector<double> train, ReadNumericVector(path, kTrainNdxs));
+  HS_ASSIGN_OR_RETURN(const std::vector<double> test, ReadNumericVector(path, kTestNdxs));
   NyuSplits splits;
-  HS_ASSIGN_OR_RETURN(splits.train,
-                      ToIndices(train, Where{path, kTrainNdxs}, num_frames));
-  HS_ASSIGN_OR_RETURN(splits.test,
-                      ToIndices(test, Where{path, kTestNdxs}, num_frames));
+  HS_ASSIGN_OR_RETURN(splits.train, ToIndices(train, Where{path, kTrainNdxs}, num_frames));
+  HS_ASSIGN_OR_RETURN(splits.test, ToIndices(test, Where{path, kTestNdxs}, num_frames));
   const std::set<int> train_set(splits.train.begin(), splits.train.end());
   for (size_t i = 0; i < splits.test.size(); ++i) {
     if (train_set.count(splits.test[i]) != 0) {
-      return Error(StatusCode::kCorruption, Where{path, kTestNdxs},
-                   ElementPrefix(i) + "index " +
-                       std::to_string(splits.test[i]) +
-                       " is also in 'trainNdxs'");
+      return Error(
+          StatusCode::kCorruption, Where{path, kTestNdxs},
+          ElementPrefix(i) + "index " + std::to_string(splits.test[i]) + " is also in 'trainNdxs'");
     }
   }
   return splits;
 }
 
-Status WriteNyuSplits(const std::string &path, const NyuSplits &splits) {
+Status WriteNyuSplits(const std::string& path, const NyuSplits& splits) {
   const std::string partial = PartialPath(path);
   {
     MatioCall call;
     MatFile mat(Mat_CreateVer(partial.c_str(), nullptr, MAT_FT_MAT5));
     if (mat == nullptr) {
-      return MatioFailure(StatusCode::kIOError, Where{partial},
-                          "cannot create MAT v5 file", call);
+      return MatioFailure(StatusCode::kIOError, Where{partial}, "cannot create MAT v5 file", call);
     }
-    for (const auto &[name, indices] : {std::pair{kTrainNdxs, &splits.train},
-                                        std::pair{kTestNdxs, &splits.test}}) {
+    for (const auto& [name, indices] :
+         {std::pair{kTrainNdxs, &splits.train}, std::pair{kTestNdxs, &splits.test}}) {
       std::vector<double> values(indices->begin(), indices->end());
       size_t dims[2] = {values.size(), 1};
       MatVar var(Mat_VarCreate(name, MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims,
-                               values.empty() ? nullptr : values.data(),
-                               MAT_F_DONT_COPY_DATA));
-      const int rc = var == nullptr ? -1
-                                    : Mat_VarWrite(mat.get(), var.get(),
-                                                   MAT_COMPRESSION_NONE);
+                               values.empty() ? nullptr : values.data(), MAT_F_DONT_COPY_DATA));
+      const int rc = var == nullptr ? -1 : Mat_VarWrite(mat.get(), var.get(), MAT_COMPRESSION_NONE);
       if (rc != 0) {
         var.reset();
         mat.reset();
         std::error_code ec;
         std::filesystem::remove(partial, ec);
-        return MatioFailure(StatusCode::kIOError, Where{path, name},
-                            "cannot write", call, rc);
+        return MatioFailure(StatusCode::kIOError, Where{path, name}, "cannot write", call, rc);
       }
     }
     const int close_rc = Mat_Close(mat.release());
     if (close_rc != 0) {
       std::error_code ec;
       std::filesystem::remove(partial, ec);
-      return MatioFailure(StatusCode::kIOError, Where{partial}, "cannot close",
-                          call, close_rc);
+      return MatioFailure(StatusCode::kIOError, Where{partial}, "cannot close", call, close_rc);
     }
   }
   return MoveIntoPlace(partial, path);
 }
 
-StatusOr<NyuClassMapping40> ReadNyuClassMapping40(const std::string &path) {
+StatusOr<NyuClassMapping40> ReadNyuClassMapping40(const std::string& path) {
   NyuClassMapping40 mapping;
   HS_ASSIGN_OR_RETURN(mapping.raw_names, ReadCellStrings(path, "allClassName"));
   HS_ASSIGN_OR_RETURN(mapping.class_names, ReadCellStrings(path, "className"));
-  HS_ASSIGN_OR_RETURN(const std::vector<double> map,
-                      ReadNumericVector(path, "mapClass"));
+  HS_ASSIGN_OR_RETURN(const std::vector<double> map, ReadNumericVector(path, "mapClass"));
   const Where where{path, "mapClass"};
   if (map.size() != mapping.raw_names.size()) {
     return Error(StatusCode::kInvalidArgument, where,
                  std::to_string(map.size()) + " entries, expected " +
-                     std::to_string(mapping.raw_names.size()) +
-                     " (one per 'allClassName')");
+                     std::to_string(mapping.raw_names.size()) + " (one per 'allClassName')");
   }
   mapping.map_class.reserve(map.size());
   for (size_t i = 0; i < map.size(); ++i) {
     const double v = map[i];
-    if (!(v >= 1.0 && v <= static_cast<double>(mapping.class_names.size())) ||
-        v != std::floor(v)) {
+    if (!(v >= 1.0 && v <= static_cast<double>(mapping.class_names.size())) || v != std::floor(v)) {
       char text[32];
       std::snprintf(text, sizeof(text), "%g", v);
       return Error(StatusCode::kCorruption, where,
@@ -1753,4 +1480,4 @@ StatusOr<NyuClassMapping40> ReadNyuClassMapping40(const std::string &path) {
   return mapping;
 }
 
-} // namespace hs
+}  // namespace hs

@@ -7,11 +7,11 @@
 
 #include "lib/io/fingerprint.h"
 #include "lib/io/frame_folder.h"
+#include "lib/pipeline/frame_data.h"
+#include "lib/pipeline/stage_context.h"
 #include "lib/io/nyu_mat.h"
 #include "lib/io/png.h"
 #include "lib/io/sunrgbd.h"
-#include "lib/pipeline/frame_data.h"
-#include "lib/pipeline/stage_context.h"
 #include "schemas/dataset.pb.h"
 
 namespace hs {
@@ -20,39 +20,34 @@ namespace {
 namespace fs = std::filesystem;
 using holiscene::DatasetConfig;
 
-// The names of NYUv2's 13-class labels (label13 files): label i is kNyu13[i -
-// 1].
-const std::vector<std::string> kNyu13 = {
-    "bed",     "books", "ceiling", "chair", "floor", "furniture", "objects",
-    "picture", "sofa",  "table",   "tv",    "wall",  "window"};
+// The names of NYUv2's 13-class labels (label13 files): label i is kNyu13[i - 1].
+const std::vector<std::string> kNyu13 = {"bed",   "books",     "ceiling", "chair", "floor",
+                                         "furniture", "objects", "picture", "sofa", "table",
+                                         "tv",    "wall",      "window"};
 
 // One source of frames, whatever its format.
 struct Source {
-  std::vector<std::string> items; // frame ids, in order
-  std::vector<std::string> files; // what the key fingerprints
+  std::vector<std::string> items;  // frame ids, in order
+  std::vector<std::string> files;  // what the key fingerprints
   holiscene::Split split;
   holiscene::LabelNames labels;
-  std::function<StatusOr<holiscene::Frame>(const std::string &item)> read;
-  std::shared_ptr<void> keep_alive; // reader state the `read` function uses
+  std::function<StatusOr<holiscene::Frame>(const std::string& item)> read;
+  std::shared_ptr<void> keep_alive;  // reader state the `read` function uses
 };
 
-Status AddToSplit(const DatasetConfig &config, const std::string &item,
-                  holiscene::Split *split) {
-  if (config.folder_split() == "train")
-    split->add_train(item);
-  else if (config.folder_split() == "test")
-    split->add_test(item);
+Status AddToSplit(const DatasetConfig& config, const std::string& item, holiscene::Split* split) {
+  if (config.folder_split() == "train") split->add_train(item);
+  else if (config.folder_split() == "test") split->add_test(item);
   else
     return Status::InvalidArgument(fmt::format(
-        "dataset.folder_split: '{}' (expected \"train\" or \"test\")",
-        config.folder_split()));
+        "dataset.folder_split: '{}' (expected \"train\" or \"test\")", config.folder_split()));
   return Status::OK();
 }
 
-// The configured intrinsics, scaled to a width x height image (pixel centres: a
-// pixel's centre at u maps to (u + 0.5) * s - 0.5).
-void SetIntrinsics(const holiscene::IntrinsicsConfig &c, int width, int height,
-                   holiscene::CameraIntrinsics *k) {
+// The configured intrinsics, scaled to a width x height image (pixel centres: a pixel's centre
+// at u maps to (u + 0.5) * s - 0.5).
+void SetIntrinsics(const holiscene::IntrinsicsConfig& c, int width, int height,
+                   holiscene::CameraIntrinsics* k) {
   const double sx = static_cast<double>(width) / c.width();
   const double sy = static_cast<double>(height) / c.height();
   k->set_fx(c.fx() * sx);
@@ -63,17 +58,15 @@ void SetIntrinsics(const holiscene::IntrinsicsConfig &c, int width, int height,
   k->set_height(height);
 }
 
-StatusOr<Source> FolderSource(const DatasetConfig &config,
-                              const std::string &path) {
+StatusOr<Source> FolderSource(const DatasetConfig& config, const std::string& path) {
   auto folder = std::make_shared<FrameFolder>();
   HS_ASSIGN_OR_RETURN(*folder, ListFrameFolder(path));
-  if (config.max_frames() > 0 &&
-      static_cast<int>(folder->frames.size()) > config.max_frames())
+  if (config.max_frames() > 0 && static_cast<int>(folder->frames.size()) > config.max_frames())
     folder->frames.resize(config.max_frames());
   Source s;
   auto by_name = std::make_shared<std::map<std::string, FolderFrameFiles>>();
   std::string label_set;
-  for (const FolderFrameFiles &f : folder->frames) {
+  for (const FolderFrameFiles& f : folder->frames) {
     HS_RETURN_IF_ERROR(ValidateItemName(f.name).WithContext(f.rgb));
     s.items.push_back(f.name);
     HS_RETURN_IF_ERROR(AddToSplit(config, f.name, &s.split));
@@ -82,17 +75,15 @@ StatusOr<Source> FolderSource(const DatasetConfig &config,
     if (!f.label.empty()) {
       s.files.push_back(f.label);
       if (!label_set.empty() && label_set != f.label_set)
-        return Status::InvalidArgument(
-            fmt::format("{}: frames use different label sets ('{}' and '{}')",
-                        path, label_set, f.label_set));
+        return Status::InvalidArgument(fmt::format(
+            "{}: frames use different label sets ('{}' and '{}')", path, label_set, f.label_set));
       label_set = f.label_set;
     }
     (*by_name)[f.name] = f;
   }
   s.labels.set_label_set(label_set);
   if (label_set == "label13")
-    for (const std::string &n : kNyu13)
-      s.labels.add_names(n);
+    for (const std::string& n : kNyu13) s.labels.add_names(n);
   holiscene::CameraIntrinsics intrinsics;
   if (folder->intrinsics) {
     intrinsics = *folder->intrinsics;
@@ -100,41 +91,35 @@ StatusOr<Source> FolderSource(const DatasetConfig &config,
   }
   const bool from_file = folder->intrinsics.has_value();
   const holiscene::IntrinsicsConfig configured = config.intrinsics();
-  s.read = [by_name, intrinsics, from_file,
-            configured](const std::string &item) -> StatusOr<holiscene::Frame> {
-    HS_ASSIGN_OR_RETURN(holiscene::Frame frame,
-                        ReadFolderFrame(by_name->at(item), intrinsics));
+  s.read = [by_name, intrinsics, from_file, configured](const std::string& item)
+      -> StatusOr<holiscene::Frame> {
+    HS_ASSIGN_OR_RETURN(holiscene::Frame frame, ReadFolderFrame(by_name->at(item), intrinsics));
     if (!from_file)
-      SetIntrinsics(configured, frame.width(), frame.height(),
-                    frame.mutable_intrinsics());
+      SetIntrinsics(configured, frame.width(), frame.height(), frame.mutable_intrinsics());
     return frame;
   };
   s.keep_alive = folder;
   return s;
 }
 
-StatusOr<Source> SunSource(const DatasetConfig &config,
-                           const std::string &path) {
+StatusOr<Source> SunSource(const DatasetConfig& config, const std::string& path) {
   HS_ASSIGN_OR_RETURN(std::vector<std::string> names, ListSunFrames(path));
-  if (config.max_frames() > 0 &&
-      static_cast<int>(names.size()) > config.max_frames())
+  if (config.max_frames() > 0 && static_cast<int>(names.size()) > config.max_frames())
     names.resize(config.max_frames());
   Source s;
-  for (const std::string &n : names) {
+  for (const std::string& n : names) {
     HS_RETURN_IF_ERROR(ValidateItemName(n).WithContext(path));
     s.items.push_back(n);
     HS_RETURN_IF_ERROR(AddToSplit(config, n, &s.split));
-    for (const char *part :
-         {"image/%s.jpg", "calib/%s.txt", "depth/%s.mat", "label/%s.txt"}) {
+    for (const char* part : {"image/%s.jpg", "calib/%s.txt", "depth/%s.mat", "label/%s.txt"}) {
       std::string rel(part);
       rel.replace(rel.find("%s"), 2, n);
       const std::string file = path + "/" + rel;
-      if (rel.rfind("label/", 0) == 0 && !fs::exists(file))
-        continue;
+      if (rel.rfind("label/", 0) == 0 && !fs::exists(file)) continue;
       s.files.push_back(file);
     }
   }
-  s.read = [path](const std::string &item) -> StatusOr<holiscene::Frame> {
+  s.read = [path](const std::string& item) -> StatusOr<holiscene::Frame> {
     HS_ASSIGN_OR_RETURN(SunFrame sun, ReadSunFrame(path, item));
     holiscene::Frame f;
     f.set_id(item);
@@ -142,7 +127,7 @@ StatusOr<Source> SunSource(const DatasetConfig &config,
     f.set_source_name(item);
     f.set_width(sun.rgb.cols);
     f.set_height(sun.rgb.rows);
-    auto *k = f.mutable_intrinsics();
+    auto* k = f.mutable_intrinsics();
     k->set_fx(sun.k(0, 0));
     k->set_fy(sun.k(1, 1));
     k->set_cx(sun.k(0, 2));
@@ -152,10 +137,9 @@ StatusOr<Source> SunSource(const DatasetConfig &config,
     HS_ASSIGN_OR_RETURN(*f.mutable_rgb_png(), EncodePng(sun.rgb, item));
     HS_ASSIGN_OR_RETURN(*f.mutable_depth_png(), EncodePng(sun.depth_mm, item));
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c)
-        f.mutable_room_from_camera_prior()->add_m(sun.room_from_camera(r, c));
-    for (const SunBox &b : sun.boxes) {
-      holiscene::GroundTruthObject *o = f.add_given_objects();
+      for (int c = 0; c < 3; ++c) f.mutable_room_from_camera_prior()->add_m(sun.room_from_camera(r, c));
+    for (const SunBox& b : sun.boxes) {
+      holiscene::GroundTruthObject* o = f.add_given_objects();
       o->set_raw_name(b.class_name);
       Cuboid box;
       box.centre = b.centre;
@@ -168,35 +152,28 @@ StatusOr<Source> SunSource(const DatasetConfig &config,
   return s;
 }
 
-StatusOr<Source> NyuSource(const DatasetConfig &config, const std::string &path,
-                           const std::string &experiment_dir) {
+StatusOr<Source> NyuSource(const DatasetConfig& config, const std::string& path,
+                           const std::string& experiment_dir) {
   HS_ASSIGN_OR_RETURN(NyuMatReader reader, NyuMatReader::Open(path));
   auto shared = std::make_shared<NyuMatReader>(std::move(reader));
   const std::string splits_path =
       config.splits_path().empty()
           ? (fs::path(path).parent_path() / "splits.mat").string()
           : ResolvePath(config.splits_path(), experiment_dir);
-  HS_ASSIGN_OR_RETURN(NyuSplits splits,
-                      ReadNyuSplits(splits_path, shared->num_frames()));
+  HS_ASSIGN_OR_RETURN(NyuSplits splits, ReadNyuSplits(splits_path, shared->num_frames()));
   int frames = shared->num_frames();
-  if (config.max_frames() > 0)
-    frames = std::min(frames, config.max_frames());
+  if (config.max_frames() > 0) frames = std::min(frames, config.max_frames());
   Source s;
-  for (int i = 0; i < frames; ++i)
-    s.items.push_back(fmt::format("{:06}", i + 1));
+  for (int i = 0; i < frames; ++i) s.items.push_back(fmt::format("{:06}", i + 1));
   for (int n : splits.train)
-    if (n <= frames)
-      s.split.add_train(fmt::format("{:06}", n));
+    if (n <= frames) s.split.add_train(fmt::format("{:06}", n));
   for (int n : splits.test)
-    if (n <= frames)
-      s.split.add_test(fmt::format("{:06}", n));
+    if (n <= frames) s.split.add_test(fmt::format("{:06}", n));
   s.files = {path, splits_path};
   s.labels.set_label_set("nyu-labeled");
-  for (const std::string &n : shared->names())
-    s.labels.add_names(n);
+  for (const std::string& n : shared->names()) s.labels.add_names(n);
   const holiscene::IntrinsicsConfig configured = config.intrinsics();
-  s.read = [shared,
-            configured](const std::string &item) -> StatusOr<holiscene::Frame> {
+  s.read = [shared, configured](const std::string& item) -> StatusOr<holiscene::Frame> {
     const int index = std::stoi(item) - 1;
     HS_ASSIGN_OR_RETURN(NyuImage image, shared->ReadFrame(index));
     const int w = image.width, h = image.height;
@@ -208,23 +185,19 @@ StatusOr<Source> NyuSource(const DatasetConfig &config, const std::string &path,
     f.set_width(w);
     f.set_height(h);
     SetIntrinsics(configured, w, h, f.mutable_intrinsics());
-    for (float a : image.accel)
-      f.add_accel(a);
+    for (float a : image.accel) f.add_accel(a);
     const cv::Mat rgb(h, w, CV_8UC3, image.rgb.data());
     HS_ASSIGN_OR_RETURN(*f.mutable_rgb_png(), EncodePng(rgb, item));
-    // Metres to millimetres: Kinect depth is not finer than a millimetre
-    // anywhere in its range.
-    auto to_mm = [&](const std::vector<float> &m) {
+    // Metres to millimetres: Kinect depth is not finer than a millimetre anywhere in its range.
+    auto to_mm = [&](const std::vector<float>& m) {
       cv::Mat mm(h, w, CV_16UC1);
       for (int i = 0; i < w * h; ++i)
-        mm.at<uint16_t>(i / w, i % w) = static_cast<uint16_t>(
-            std::min(65535.0f, std::round(m[i] * 1000.0f)));
+        mm.at<uint16_t>(i / w, i % w) =
+            static_cast<uint16_t>(std::min(65535.0f, std::round(m[i] * 1000.0f)));
       return mm;
     };
-    HS_ASSIGN_OR_RETURN(*f.mutable_depth_png(),
-                        EncodePng(to_mm(image.depth), item));
-    HS_ASSIGN_OR_RETURN(*f.mutable_raw_depth_png(),
-                        EncodePng(to_mm(image.raw_depth), item));
+    HS_ASSIGN_OR_RETURN(*f.mutable_depth_png(), EncodePng(to_mm(image.depth), item));
+    HS_ASSIGN_OR_RETURN(*f.mutable_raw_depth_png(), EncodePng(to_mm(image.raw_depth), item));
     const cv::Mat labels(h, w, CV_16UC1, image.labels.data());
     HS_ASSIGN_OR_RETURN(*f.mutable_labels_png(), EncodePng(labels, item));
     cv::Mat instances;
@@ -239,60 +212,52 @@ StatusOr<Source> NyuSource(const DatasetConfig &config, const std::string &path,
 
 struct OpenedSource {
   Source source;
-  StageKey fingerprint; // stands in the key for the files read
+  StageKey fingerprint;  // stands in the key for the files read
 };
 
-StatusOr<OpenedSource> OpenSource(const DatasetConfig &config,
-                                  const std::string &experiment_dir) {
+StatusOr<OpenedSource> OpenSource(const DatasetConfig& config, const std::string& experiment_dir) {
   if (config.path().empty())
-    return Status::InvalidArgument(
-        "dataset.path: not set (the folder or file to import)");
+    return Status::InvalidArgument("dataset.path: not set (the folder or file to import)");
   const std::string path = ResolvePath(config.path(), experiment_dir);
   OpenedSource opened;
   switch (config.source()) {
-  case DatasetConfig::FOLDER: {
-    HS_ASSIGN_OR_RETURN(opened.source, FolderSource(config, path));
-    break;
-  }
-  case DatasetConfig::SUNRGBD: {
-    HS_ASSIGN_OR_RETURN(opened.source, SunSource(config, path));
-    break;
-  }
-  case DatasetConfig::NYUV2: {
-    HS_ASSIGN_OR_RETURN(opened.source, NyuSource(config, path, experiment_dir));
-    break;
-  }
+    case DatasetConfig::FOLDER: {
+      HS_ASSIGN_OR_RETURN(opened.source, FolderSource(config, path));
+      break;
+    }
+    case DatasetConfig::SUNRGBD: {
+      HS_ASSIGN_OR_RETURN(opened.source, SunSource(config, path));
+      break;
+    }
+    case DatasetConfig::NYUV2: {
+      HS_ASSIGN_OR_RETURN(opened.source, NyuSource(config, path, experiment_dir));
+      break;
+    }
   }
   HS_ASSIGN_OR_RETURN(Hash128 h, FingerprintFiles(opened.source.files));
   opened.fingerprint = StageKey{"files", h};
   return opened;
 }
 
-} // namespace
+}  // namespace
 
-StatusOr<StageKey>
-DatasetStageKey(const holiscene::ExperimentConfig &experiment,
-                const std::string &experiment_dir) {
-  HS_ASSIGN_OR_RETURN(OpenedSource opened,
-                      OpenSource(experiment.dataset(), experiment_dir));
-  return KeyOf({"dataset",
-                kDatasetCodeVersion,
-                &experiment.dataset(),
-                {opened.fingerprint}});
+StatusOr<StageKey> DatasetStageKey(const holiscene::ExperimentConfig& experiment,
+                                   const std::string& experiment_dir) {
+  HS_ASSIGN_OR_RETURN(OpenedSource opened, OpenSource(experiment.dataset(), experiment_dir));
+  return KeyOf({"dataset", kDatasetCodeVersion, &experiment.dataset(), {opened.fingerprint}});
 }
 
-StatusOr<StageRunSummary> RunDatasetStage(
-    ArtifactStore &store, const holiscene::ExperimentConfig &experiment,
-    const std::string &experiment_dir, const RunnerOptions &options) {
-  const DatasetConfig &config = experiment.dataset();
+StatusOr<StageRunSummary> RunDatasetStage(ArtifactStore& store,
+                                          const holiscene::ExperimentConfig& experiment,
+                                          const std::string& experiment_dir,
+                                          const RunnerOptions& options) {
+  const DatasetConfig& config = experiment.dataset();
   HS_ASSIGN_OR_RETURN(OpenedSource opened, OpenSource(config, experiment_dir));
-  const Source &source = opened.source;
-  const StageDefinition def{
-      "dataset", kDatasetCodeVersion, &config, {opened.fingerprint}};
+  const Source& source = opened.source;
+  const StageDefinition def{"dataset", kDatasetCodeVersion, &config, {opened.fingerprint}};
   return RunPerFrameStage(
       store, def, source.items,
-      [&](const std::string &item)
-          -> StatusOr<std::unique_ptr<google::protobuf::Message>> {
+      [&](const std::string& item) -> StatusOr<std::unique_ptr<google::protobuf::Message>> {
         HS_ASSIGN_OR_RETURN(holiscene::Frame frame, source.read(item));
         return std::unique_ptr<google::protobuf::Message>(
             std::make_unique<holiscene::Frame>(std::move(frame)));
@@ -300,4 +265,4 @@ StatusOr<StageRunSummary> RunDatasetStage(
       options, {{"@split", &source.split}, {"@labels", &source.labels}});
 }
 
-} // namespace hs
+}  // namespace hs

@@ -1,11 +1,10 @@
 // Stage "dataset" (hs-import): frames and the split into the store.
 //
-// Items: one holiscene.Frame per frame, plus "@split" (holiscene.Split) and
-// "@labels" (holiscene.LabelNames) written with the last frame. Frame ids: a
-// folder's NAME, a SUN RGB-D file stem, or NYU's 1-based index zero-padded to
-// six digits ("000001"). The key covers the dataset section and a fingerprint
-// of the source files' contents (lib/io/fingerprint.h), so moving a dataset
-// keeps the cache and editing a file invalidates it.
+// Items: one holiscene.Frame per frame, plus "@split" (holiscene.Split) and "@labels"
+// (holiscene.LabelNames) written with the last frame. Frame ids: a folder's NAME, a SUN RGB-D
+// file stem, or NYU's 1-based index zero-padded to six digits ("000001"). The key covers the
+// dataset section and a fingerprint of the source files' contents (lib/io/fingerprint.h), so moving a
+// dataset keeps the cache and editing a file invalidates it.
 #pragma once
 
 #include <string>
@@ -20,13 +19,13 @@ namespace hs {
 inline constexpr int kDatasetCodeVersion = 2;
 
 // `experiment_dir` resolves a relative dataset.path.
-StatusOr<StageRunSummary> RunDatasetStage(
-    ArtifactStore &store, const holiscene::ExperimentConfig &experiment,
-    const std::string &experiment_dir, const RunnerOptions &options);
+StatusOr<StageRunSummary> RunDatasetStage(ArtifactStore& store,
+                                          const holiscene::ExperimentConfig& experiment,
+                                          const std::string& experiment_dir,
+                                          const RunnerOptions& options);
 
 // The dataset stage's key without running it (for stages that read it).
-StatusOr<StageKey>
-DatasetStageKey(const holiscene::ExperimentConfig &experiment,
-                const std::string &experiment_dir);
+StatusOr<StageKey> DatasetStageKey(const holiscene::ExperimentConfig& experiment,
+                                   const std::string& experiment_dir);
 
-} // namespace hs
+}  // namespace hs

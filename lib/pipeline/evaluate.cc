@@ -25,37 +25,31 @@
 namespace hs {
 namespace {
 
-double AngleDeg(const Eigen::Vector3d &a, const Eigen::Vector3d &b) {
+double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   const double c = std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0);
   return std::acos(c) * 180.0 / std::numbers::pi;
 }
 
-StatusOr<std::map<std::string, holiscene::SynthFrameTruth>>
-LoadSynthTruth(const StageContext &context) {
+StatusOr<std::map<std::string, holiscene::SynthFrameTruth>> LoadSynthTruth(
+    const StageContext& context) {
   std::map<std::string, holiscene::SynthFrameTruth> out;
-  const std::string &rel = context.experiment->eval().synth_truth();
-  if (rel.empty())
-    return out;
+  const std::string& rel = context.experiment->eval().synth_truth();
+  if (rel.empty()) return out;
   const std::string path = ResolveExperimentPath(context, rel);
   std::string bytes;
   HS_RETURN_IF_ERROR(ReadFileToString(path, &bytes));
   holiscene::SynthTruth truth;
   if (!truth.ParseFromString(bytes))
-    return Status::Corruption(
-        fmt::format("{}: not a holiscene.SynthTruth", path));
-  for (const auto &f : truth.frames())
-    out[f.frame_id()] = f;
+    return Status::Corruption(fmt::format("{}: not a holiscene.SynthTruth", path));
+  for (const auto& f : truth.frames()) out[f.frame_id()] = f;
   return out;
 }
 
-// camera_rotations_NYU.txt: 3x3 rotations separated by blank lines, by NYU
-// index (1-based).
-StatusOr<std::vector<Eigen::Matrix3d>>
-LoadNyuRotations(const StageContext &context) {
+// camera_rotations_NYU.txt: 3x3 rotations separated by blank lines, by NYU index (1-based).
+StatusOr<std::vector<Eigen::Matrix3d>> LoadNyuRotations(const StageContext& context) {
   std::vector<Eigen::Matrix3d> out;
-  const std::string &rel = context.experiment->eval().nyu_rotations();
-  if (rel.empty())
-    return out;
+  const std::string& rel = context.experiment->eval().nyu_rotations();
+  if (rel.empty()) return out;
   const std::string path = ResolveExperimentPath(context, rel);
   std::string text;
   HS_RETURN_IF_ERROR(ReadFileToString(path, &text));
@@ -63,199 +57,164 @@ LoadNyuRotations(const StageContext &context) {
   in.imbue(std::locale::classic());
   std::vector<double> v;
   double x;
-  while (in >> x)
-    v.push_back(x);
+  while (in >> x) v.push_back(x);
   if (v.size() % 9 != 0)
-    return Status::InvalidArgument(fmt::format(
-        "{}: {} numbers, not a whole number of 3x3 rotations", path, v.size()));
+    return Status::InvalidArgument(
+        fmt::format("{}: {} numbers, not a whole number of 3x3 rotations", path, v.size()));
   for (size_t i = 0; i < v.size(); i += 9) {
     Eigen::Matrix3d r;
-    for (int k = 0; k < 9; ++k)
-      r(k / 3, k % 3) = v[i + k];
+    for (int k = 0; k < 9; ++k) r(k / 3, k % 3) = v[i + k];
     out.push_back(r);
   }
   return out;
 }
 
 // The NYU index of a frame: its id ("000012") or a folder name like "nyu0012".
-std::optional<int> NyuIndexOf(const holiscene::Frame &frame) {
-  for (const std::string &s : {frame.id(), frame.source_name()}) {
+std::optional<int> NyuIndexOf(const holiscene::Frame& frame) {
+  for (const std::string& s : {frame.id(), frame.source_name()}) {
     size_t start = s.find_first_of("0123456789");
-    if (start == std::string::npos)
-      continue;
-    if (s.find_first_not_of("0123456789", start) != std::string::npos)
-      continue;
+    if (start == std::string::npos) continue;
+    if (s.find_first_not_of("0123456789", start) != std::string::npos) continue;
     const std::string prefix = s.substr(0, start);
-    if (prefix.empty() || prefix == "nyu")
-      return std::stoi(s.substr(start));
+    if (prefix.empty() || prefix == "nyu") return std::stoi(s.substr(start));
   }
   return std::nullopt;
 }
 
 // The frames of the configured split, by the dataset stage's @split.
-StatusOr<std::set<std::string>> SplitFrames(const StageContext &context,
-                                            const StageKey &dataset,
+StatusOr<std::set<std::string>> SplitFrames(const StageContext& context, const StageKey& dataset,
                                             std::vector<std::string> items) {
-  const std::string &which = context.experiment->eval().split();
-  if (which == "all")
-    return std::set<std::string>(items.begin(), items.end());
+  const std::string& which = context.experiment->eval().split();
+  if (which == "all") return std::set<std::string>(items.begin(), items.end());
   if (which != "test" && which != "train")
-    return Status::InvalidArgument(fmt::format(
-        "eval.split: '{}' (expected \"test\", \"train\" or \"all\")", which));
+    return Status::InvalidArgument(
+        fmt::format("eval.split: '{}' (expected \"test\", \"train\" or \"all\")", which));
   holiscene::Split split;
   HS_RETURN_IF_ERROR(context.store->Get(dataset.ItemKey("@split"), &split));
-  const auto &list = which == "test" ? split.test() : split.train();
+  const auto& list = which == "test" ? split.test() : split.train();
   return std::set<std::string>(list.begin(), list.end());
 }
 
-} // namespace
+}  // namespace
 
-StatusOr<LayoutEvaluation> EvaluateLayout(const StageContext &context) {
-  ArtifactStore &store = *context.store;
-  HS_ASSIGN_OR_RETURN(
-      StageKey dataset,
-      DatasetStageKey(*context.experiment, context.experiment_dir));
+StatusOr<LayoutEvaluation> EvaluateLayout(const StageContext& context) {
+  ArtifactStore& store = *context.store;
+  HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetStageKey(*context.experiment, context.experiment_dir));
   HS_ASSIGN_OR_RETURN(StageKey layout_key, LayoutStageKey(context));
   HS_RETURN_IF_ERROR(RequireComplete(store, layout_key));
   HS_ASSIGN_OR_RETURN(auto synth, LoadSynthTruth(context));
   HS_ASSIGN_OR_RETURN(auto nyu, LoadNyuRotations(context));
-  HS_ASSIGN_OR_RETURN(std::vector<std::string> items,
-                      ListStageItems(store, layout_key));
-  HS_ASSIGN_OR_RETURN(std::set<std::string> measured,
-                      SplitFrames(context, dataset, items));
+  HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, layout_key));
+  HS_ASSIGN_OR_RETURN(std::set<std::string> measured, SplitFrames(context, dataset, items));
   LayoutEvaluation e;
   e.split = context.experiment->eval().split();
   std::vector<double> gravity, floor;
   std::vector<std::pair<double, std::string>> by_error;
   std::set<std::string> kinds;
-  for (const std::string &item : items) {
-    if (!measured.count(item))
-      continue;
+  for (const std::string& item : items) {
+    if (!measured.count(item)) continue;
     holiscene::RoomLayout layout;
     HS_RETURN_IF_ERROR(store.Get(layout_key.ItemKey(item), &layout));
     holiscene::Frame frame;
     HS_RETURN_IF_ERROR(store.Get(dataset.ItemKey(item), &frame));
-    const Eigen::Vector3d up =
-        ToMatrix(layout.room_from_camera()).row(2).transpose();
+    const Eigen::Vector3d up = ToMatrix(layout.room_from_camera()).row(2).transpose();
     std::optional<Eigen::Vector3d> true_up;
     std::optional<double> true_floor;
     if (auto it = synth.find(item); it != synth.end()) {
-      true_up =
-          ToMatrix(it->second.camera().room_from_camera()).row(2).transpose();
-      true_floor =
-          it->second.floor_height() - it->second.camera().position().z();
+      true_up = ToMatrix(it->second.camera().room_from_camera()).row(2).transpose();
+      true_floor = it->second.floor_height() - it->second.camera().position().z();
       kinds.insert("synth");
     } else if (frame.room_from_camera_prior().m_size() == 9) {
       true_up = ToMatrix(frame.room_from_camera_prior()).row(2).transpose();
       kinds.insert("rtilt");
-    } else if (auto index = NyuIndexOf(frame);
-               index && *index >= 1 && *index <= static_cast<int>(nyu.size())) {
-      // The rotation aligns the floor normal with its y axis: the normal is R^T
-      // e_y, signed to point up (against the camera's y, which points down).
+    } else if (auto index = NyuIndexOf(frame); index && *index >= 1 &&
+                                               *index <= static_cast<int>(nyu.size())) {
+      // The rotation aligns the floor normal with its y axis: the normal is R^T e_y, signed to
+      // point up (against the camera's y, which points down).
       Eigen::Vector3d n = nyu[*index - 1].row(1).transpose();
-      if (n.y() > 0)
-        n = -n;
+      if (n.y() > 0) n = -n;
       true_up = n;
       kinds.insert("nyu-rotations");
     }
-    if (!true_up)
-      continue;
+    if (!true_up) continue;
     const double g = AngleDeg(up, *true_up);
     gravity.push_back(g);
     by_error.emplace_back(g, item);
-    if (true_floor)
-      floor.push_back(std::abs(layout.floor_height() - *true_floor));
+    if (true_floor) floor.push_back(std::abs(layout.floor_height() - *true_floor));
   }
   e.frames = static_cast<int>(gravity.size());
   e.frames_with_floor = static_cast<int>(floor.size());
-  for (const std::string &k : kinds)
-    e.truth += (e.truth.empty() ? "" : "+") + k;
+  for (const std::string& k : kinds) e.truth += (e.truth.empty() ? "" : "+") + k;
   e.gravity_error_deg = Summarize(gravity);
   e.floor_error_m = Summarize(floor);
   std::sort(by_error.rbegin(), by_error.rend());
   for (size_t i = 0; i < by_error.size() && i < 5; ++i)
-    e.worst.push_back(
-        fmt::format("{}: {:.2f} deg", by_error[i].second, by_error[i].first));
+    e.worst.push_back(fmt::format("{}: {:.2f} deg", by_error[i].second, by_error[i].first));
   return e;
 }
 
-StatusOr<GtFitEvaluation> EvaluateGtFit(const StageContext &context) {
-  ArtifactStore &store = *context.store;
+StatusOr<GtFitEvaluation> EvaluateGtFit(const StageContext& context) {
+  ArtifactStore& store = *context.store;
   HS_ASSIGN_OR_RETURN(StageKey layout_key, LayoutStageKey(context));
   HS_ASSIGN_OR_RETURN(StageKey gt_key, GtCuboidsStageKey(context));
   HS_RETURN_IF_ERROR(RequireComplete(store, gt_key));
   HS_ASSIGN_OR_RETURN(auto synth, LoadSynthTruth(context));
   if (synth.empty())
-    return Status::InvalidArgument("eval.synth_truth: not set; gt-fit compares "
-                                   "against hs-synth's truth.pb");
-  HS_ASSIGN_OR_RETURN(std::vector<std::string> items,
-                      ListStageItems(store, gt_key));
-  HS_ASSIGN_OR_RETURN(
-      StageKey dataset,
-      DatasetStageKey(*context.experiment, context.experiment_dir));
-  HS_ASSIGN_OR_RETURN(std::set<std::string> measured,
-                      SplitFrames(context, dataset, items));
+    return Status::InvalidArgument(
+        "eval.synth_truth: not set; gt-fit compares against hs-synth's truth.pb");
+  HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, gt_key));
+  HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetStageKey(*context.experiment, context.experiment_dir));
+  HS_ASSIGN_OR_RETURN(std::set<std::string> measured, SplitFrames(context, dataset, items));
   GtFitEvaluation e;
   e.split = context.experiment->eval().split();
   std::vector<double> ious, with_difficult;
   std::vector<std::pair<double, std::string>> by_iou;
-  for (const std::string &item : items) {
-    if (!measured.count(item))
-      continue;
+  for (const std::string& item : items) {
+    if (!measured.count(item)) continue;
     auto it = synth.find(item);
-    if (it == synth.end())
-      continue;
-    const holiscene::SynthFrameTruth &truth = it->second;
+    if (it == synth.end()) continue;
+    const holiscene::SynthFrameTruth& truth = it->second;
     holiscene::FrameTruth fitted;
     HS_RETURN_IF_ERROR(store.Get(gt_key.ItemKey(item), &fitted));
     holiscene::RoomLayout layout;
     HS_RETURN_IF_ERROR(store.Get(layout_key.ItemKey(item), &layout));
     // Our room frame -> the synthetic room frame, through the true camera pose.
-    const Eigen::Matrix3d synth_from_ours =
-        ToMatrix(truth.camera().room_from_camera()) *
-        ToMatrix(layout.room_from_camera()).transpose();
-    const Eigen::Vector3d position(truth.camera().position().x(),
-                                   truth.camera().position().y(),
+    const Eigen::Matrix3d synth_from_ours = ToMatrix(truth.camera().room_from_camera()) *
+                                            ToMatrix(layout.room_from_camera()).transpose();
+    const Eigen::Vector3d position(truth.camera().position().x(), truth.camera().position().y(),
                                    truth.camera().position().z());
-    std::map<std::pair<int, int>, const holiscene::GroundTruthObject *> by_id;
-    for (const auto &o : fitted.objects()) {
+    std::map<std::pair<int, int>, const holiscene::GroundTruthObject*> by_id;
+    for (const auto& o : fitted.objects()) {
       if (o.ignored()) {
         e.ignored++;
         continue;
       }
-      if (o.difficult())
-        e.difficult++;
-      if (o.has_cuboid())
-        by_id[{o.label(), o.instance()}] = &o;
+      if (o.difficult()) e.difficult++;
+      if (o.has_cuboid()) by_id[{o.label(), o.instance()}] = &o;
     }
-    for (const auto &t : truth.objects()) {
+    for (const auto& t : truth.objects()) {
       auto found = by_id.find({t.label(), t.instance()});
       if (found == by_id.end()) {
         e.unmatched++;
         continue;
       }
-      const Cuboid ours = MovedBy(CuboidFromProto(found->second->cuboid()),
-                                  synth_from_ours, position);
+      const Cuboid ours =
+          MovedBy(CuboidFromProto(found->second->cuboid()), synth_from_ours, position);
       const Cuboid theirs = CuboidFromProto(t.cuboid());
       const double iou = IoU3d(ours, theirs);
       with_difficult.push_back(iou);
       if (!found->second->difficult()) {
         ious.push_back(iou);
-        by_iou.emplace_back(iou,
-                            fmt::format("{} {} ({},{})", item, t.class_name(),
-                                        t.label(), t.instance()));
+        by_iou.emplace_back(iou, fmt::format("{} {} ({},{})", item, t.class_name(), t.label(),
+                                             t.instance()));
       }
-      spdlog::debug(
-          "gt-fit {} {} ({},{}){}: IoU {:.3f}; occluded {:.2f}; fitted "
-          "c=({:.2f},{:.2f},{:.2f}) s=({:.2f},{:.2f},{:.2f}) yaw {:.1f}; true "
-          "c=({:.2f},{:.2f},{:.2f}) s=({:.2f},{:.2f},{:.2f}) yaw {:.1f}",
-          item, t.class_name(), t.label(), t.instance(),
-          found->second->difficult() ? " difficult" : "", iou,
-          found->second->occluded_fraction(), ours.centre.x(), ours.centre.y(),
-          ours.centre.z(), ours.size.x(), ours.size.y(), ours.size.z(),
-          ours.yaw * 57.2958, theirs.centre.x(), theirs.centre.y(),
-          theirs.centre.z(), theirs.size.x(), theirs.size.y(), theirs.size.z(),
-          theirs.yaw * 57.2958);
+      spdlog::debug("gt-fit {} {} ({},{}){}: IoU {:.3f}; occluded {:.2f}; fitted c=({:.2f},{:.2f},{:.2f}) s=({:.2f},{:.2f},{:.2f}) yaw {:.1f}; true c=({:.2f},{:.2f},{:.2f}) s=({:.2f},{:.2f},{:.2f}) yaw {:.1f}",
+                    item, t.class_name(), t.label(), t.instance(),
+                    found->second->difficult() ? " difficult" : "", iou,
+                    found->second->occluded_fraction(), ours.centre.x(),
+                    ours.centre.y(), ours.centre.z(), ours.size.x(), ours.size.y(), ours.size.z(),
+                    ours.yaw * 57.2958, theirs.centre.x(), theirs.centre.y(), theirs.centre.z(),
+                    theirs.size.x(), theirs.size.y(), theirs.size.z(), theirs.yaw * 57.2958);
     }
   }
   e.objects = static_cast<int>(ious.size());
@@ -263,48 +222,39 @@ StatusOr<GtFitEvaluation> EvaluateGtFit(const StageContext &context) {
   e.iou_with_difficult = Summarize(with_difficult);
   std::sort(by_iou.begin(), by_iou.end());
   for (size_t i = 0; i < by_iou.size() && i < 5; ++i)
-    e.worst.push_back(
-        fmt::format("{}: {:.3f}", by_iou[i].second, by_iou[i].first));
+    e.worst.push_back(fmt::format("{}: {:.3f}", by_iou[i].second, by_iou[i].first));
   return e;
 }
 
 namespace {
-nlohmann::ordered_json Summary(const SampleSummary &s) {
-  auto num = [](double v) {
-    return std::isfinite(v) ? nlohmann::ordered_json(v)
-                            : nlohmann::ordered_json(nullptr);
-  };
-  return {{"median", num(s.median)},
-          {"p10", num(s.p10)},
-          {"p90", num(s.p90)},
-          {"mean", num(s.mean)},
-          {"max", num(s.max)}};
+nlohmann::ordered_json Summary(const SampleSummary& s) {
+  auto num = [](double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr); };
+  return {{"median", num(s.median)}, {"p10", num(s.p10)}, {"p90", num(s.p90)},
+          {"mean", num(s.mean)},     {"max", num(s.max)}};
 }
-} // namespace
+}  // namespace
 
-std::string ToJson(const LayoutEvaluation &e) {
-  nlohmann::ordered_json j = {
-      {"frames", e.frames},
-      {"split", e.split},
-      {"frames_with_floor", e.frames_with_floor},
-      {"truth", e.truth},
-      {"gravity_error_deg", Summary(e.gravity_error_deg)},
-      {"floor_error_m", Summary(e.floor_error_m)},
-      {"worst", e.worst}};
+std::string ToJson(const LayoutEvaluation& e) {
+  nlohmann::ordered_json j = {{"frames", e.frames},
+                      {"split", e.split},
+                      {"frames_with_floor", e.frames_with_floor},
+                      {"truth", e.truth},
+                      {"gravity_error_deg", Summary(e.gravity_error_deg)},
+                      {"floor_error_m", Summary(e.floor_error_m)},
+                      {"worst", e.worst}};
   return j.dump(2);
 }
 
-std::string ToJson(const GtFitEvaluation &e) {
-  nlohmann::ordered_json j = {
-      {"objects", e.objects},
-      {"split", e.split},
-      {"ignored", e.ignored},
-      {"unmatched", e.unmatched},
-      {"iou", Summary(e.iou)},
-      {"difficult", e.difficult},
-      {"iou_with_difficult", Summary(e.iou_with_difficult)},
-      {"worst", e.worst}};
+std::string ToJson(const GtFitEvaluation& e) {
+  nlohmann::ordered_json j = {{"objects", e.objects},
+                      {"split", e.split},
+                      {"ignored", e.ignored},
+                      {"unmatched", e.unmatched},
+                      {"iou", Summary(e.iou)},
+                      {"difficult", e.difficult},
+                      {"iou_with_difficult", Summary(e.iou_with_difficult)},
+                      {"worst", e.worst}};
   return j.dump(2);
 }
 
-} // namespace hs
+}  // namespace hs

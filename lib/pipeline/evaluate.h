@@ -1,13 +1,9 @@
-// hs-eval's measurements over a stage's stored results, against the truth an
-// experiment names.
-//   layout:  gravity angle error and floor height error per frame, against
-//   hs-synth's truth,
-//            SUN RGB-D's Rtilt (gravity only) or NYU's camera_rotations_NYU.txt
-//            (gravity only).
-//   gt-fit:  3D IoU of the fitted ground-truth cuboids against hs-synth's true
-//   cuboids, matched
-//            by (label, instance), after moving the fitted boxes into the
-//            synthetic room frame with the true camera pose.
+// hs-eval's measurements over a stage's stored results, against the truth an experiment names.
+//   layout:  gravity angle error and floor height error per frame, against hs-synth's truth,
+//            SUN RGB-D's Rtilt (gravity only) or NYU's camera_rotations_NYU.txt (gravity only).
+//   gt-fit:  3D IoU of the fitted ground-truth cuboids against hs-synth's true cuboids, matched
+//            by (label, instance), after moving the fitted boxes into the synthetic room frame
+//            with the true camera pose.
 // Thread-safety: each call reads the store in its own transactions.
 #pragma once
 
@@ -19,39 +15,32 @@
 
 namespace hs {
 
-// Both measure the frames of the experiment's eval.split (default: the test
-// split).
+// Both measure the frames of the experiment's eval.split (default: the test split).
 struct LayoutEvaluation {
-  std::string split;         // the split measured
-  int frames = 0;            // frames with a gravity truth
-  int frames_with_floor = 0; // of them, with a floor-height truth (synthetic)
-  std::string truth; // "synth", "rtilt", "nyu-rotations" or a mix joined by '+'
+  std::string split;            // the split measured
+  int frames = 0;               // frames with a gravity truth
+  int frames_with_floor = 0;    // of them, with a floor-height truth (synthetic)
+  std::string truth;            // "synth", "rtilt", "nyu-rotations" or a mix joined by '+'
   SampleSummary gravity_error_deg;
-  SampleSummary
-      floor_error_m; // |estimated - true| camera height above the floor
-  std::vector<std::string>
-      worst; // the frames with the largest gravity errors, "id: 3.2 deg"
+  SampleSummary floor_error_m;  // |estimated - true| camera height above the floor
+  std::vector<std::string> worst;  // the frames with the largest gravity errors, "id: 3.2 deg"
 };
 
 struct GtFitEvaluation {
   std::string split;
-  int objects = 0; // true objects matched to a fitted object neither ignored
-                   // nor difficult
-  int ignored = 0; // fitted objects marked ignored (too small, badly fitted)
-  int difficult =
-      0; // fitted objects, not ignored, marked difficult (occluded, truncated)
-  int unmatched =
-      0; // true objects with no fitted object of the same (label, instance)
-  SampleSummary iou;                // over `objects`
-  SampleSummary iou_with_difficult; // over `objects` and the difficult ones
-  std::vector<std::string>
-      worst; // the worst fits among `objects`, "id class: IoU"
+  int objects = 0;    // true objects matched to a fitted object neither ignored nor difficult
+  int ignored = 0;    // fitted objects marked ignored (too small, badly fitted)
+  int difficult = 0;  // fitted objects, not ignored, marked difficult (occluded, truncated)
+  int unmatched = 0;  // true objects with no fitted object of the same (label, instance)
+  SampleSummary iou;  // over `objects`
+  SampleSummary iou_with_difficult;  // over `objects` and the difficult ones
+  std::vector<std::string> worst;    // the worst fits among `objects`, "id class: IoU"
 };
 
-StatusOr<LayoutEvaluation> EvaluateLayout(const StageContext &context);
-StatusOr<GtFitEvaluation> EvaluateGtFit(const StageContext &context);
+StatusOr<LayoutEvaluation> EvaluateLayout(const StageContext& context);
+StatusOr<GtFitEvaluation> EvaluateGtFit(const StageContext& context);
 
-std::string ToJson(const LayoutEvaluation &e);
-std::string ToJson(const GtFitEvaluation &e);
+std::string ToJson(const LayoutEvaluation& e);
+std::string ToJson(const GtFitEvaluation& e);
 
-} // namespace hs
+}  // namespace hs

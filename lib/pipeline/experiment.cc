@@ -6,13 +6,13 @@
 
 namespace hs {
 
-StatusOr<holiscene::ExperimentConfig> LoadExperiment(const std::string &path) {
+StatusOr<holiscene::ExperimentConfig> LoadExperiment(const std::string& path) {
   holiscene::ExperimentConfig config;
   HS_RETURN_IF_ERROR(ParseTextProtoFile(path, &config));
   return config;
 }
 
-RunnerOptions RunnerOptionsFrom(const holiscene::ExperimentConfig &experiment) {
+RunnerOptions RunnerOptionsFrom(const holiscene::ExperimentConfig& experiment) {
   RunnerOptions o;
   o.threads = experiment.runtime().threads();
   o.batch_items = experiment.runtime().batch_frames();
@@ -20,12 +20,10 @@ RunnerOptions RunnerOptionsFrom(const holiscene::ExperimentConfig &experiment) {
   return o;
 }
 
-EnvironmentOptions
-StoreOptionsFrom(const holiscene::ExperimentConfig &experiment) {
+EnvironmentOptions StoreOptionsFrom(const holiscene::ExperimentConfig& experiment) {
   EnvironmentOptions o;
-  o.map_size = static_cast<uint64_t>(
-      std::llround(experiment.store().map_size_gib() * 1073741824.0));
+  o.map_size = static_cast<uint64_t>(std::llround(experiment.store().map_size_gib() * 1073741824.0));
   return o;
 }
 
-} // namespace hs
+}  // namespace hs

@@ -11,7 +11,7 @@
 
 namespace hs {
 
-LayoutOptions LayoutOptionsFrom(const holiscene::LayoutConfig &config) {
+LayoutOptions LayoutOptionsFrom(const holiscene::LayoutConfig& config) {
   LayoutOptions o;
   o.normals.stride = config.stride();
   o.min_depth_m = config.min_depth_m();
@@ -22,12 +22,12 @@ LayoutOptions LayoutOptionsFrom(const holiscene::LayoutConfig &config) {
   return o;
 }
 
-void ToProto(const RoomLayout &layout, holiscene::RoomLayout *out) {
+void ToProto(const RoomLayout& layout, holiscene::RoomLayout* out) {
   FromMatrix(layout.room_from_camera, out->mutable_room_from_camera());
   out->set_floor_height(layout.floor_height);
   out->set_floor_found(layout.floor_found);
-  for (const WallPlane &w : layout.walls) {
-    holiscene::WallPlane *p = out->add_walls();
+  for (const WallPlane& w : layout.walls) {
+    holiscene::WallPlane* p = out->add_walls();
     p->mutable_normal()->set_x(w.normal.x());
     p->mutable_normal()->set_y(w.normal.y());
     p->mutable_normal()->set_z(w.normal.z());
@@ -36,15 +36,9 @@ void ToProto(const RoomLayout &layout, holiscene::RoomLayout *out) {
     p->set_snapped(w.manhattan_snapped);
   }
   switch (layout.gravity_source) {
-  case GravitySource::kDepth:
-    out->set_gravity_source("depth");
-    break;
-  case GravitySource::kPrior:
-    out->set_gravity_source("prior");
-    break;
-  case GravitySource::kCameraAxis:
-    out->set_gravity_source("camera-axis");
-    break;
+    case GravitySource::kDepth: out->set_gravity_source("depth"); break;
+    case GravitySource::kPrior: out->set_gravity_source("prior"); break;
+    case GravitySource::kCameraAxis: out->set_gravity_source("camera-axis"); break;
   }
   out->set_prior_given(layout.prior_given);
   out->set_prior_overridden(layout.prior_overridden);
@@ -53,13 +47,11 @@ void ToProto(const RoomLayout &layout, holiscene::RoomLayout *out) {
   out->set_wall_inlier_fraction(layout.wall_inlier_fraction);
 }
 
-Eigen::Matrix3d RoomFromCameraForUp(const Eigen::Vector3d &up_in_camera) {
+Eigen::Matrix3d RoomFromCameraForUp(const Eigen::Vector3d& up_in_camera) {
   const Eigen::Vector3d z = up_in_camera.normalized();
-  // Room +y: the camera's forward axis on the floor plane (or its down axis,
-  // looking straight down).
+  // Room +y: the camera's forward axis on the floor plane (or its down axis, looking straight down).
   Eigen::Vector3d y = Eigen::Vector3d::UnitZ() - z * z.z();
-  if (y.norm() < 1e-6)
-    y = Eigen::Vector3d::UnitY() - z * z.y();
+  if (y.norm() < 1e-6) y = Eigen::Vector3d::UnitY() - z * z.y();
   y.normalize();
   const Eigen::Vector3d x = y.cross(z);
   Eigen::Matrix3d r;
@@ -69,52 +61,40 @@ Eigen::Matrix3d RoomFromCameraForUp(const Eigen::Vector3d &up_in_camera) {
   return r;
 }
 
-StatusOr<StageKey> LayoutStageKey(const StageContext &context) {
-  HS_ASSIGN_OR_RETURN(
-      StageKey dataset,
-      DatasetStageKey(*context.experiment, context.experiment_dir));
-  return KeyOf(
-      {"layout", kLayoutCodeVersion, &context.experiment->layout(), {dataset}});
+StatusOr<StageKey> LayoutStageKey(const StageContext& context) {
+  HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetStageKey(*context.experiment, context.experiment_dir));
+  return KeyOf({"layout", kLayoutCodeVersion, &context.experiment->layout(), {dataset}});
 }
 
-StatusOr<StageRunSummary> RunLayoutStage(const StageContext &context) {
-  const holiscene::LayoutConfig &config = context.experiment->layout();
+StatusOr<StageRunSummary> RunLayoutStage(const StageContext& context) {
+  const holiscene::LayoutConfig& config = context.experiment->layout();
   const LayoutOptions options = LayoutOptionsFrom(config);
   HS_RETURN_IF_ERROR(options.Check().WithContext("layout"));
-  HS_ASSIGN_OR_RETURN(
-      StageKey dataset,
-      DatasetStageKey(*context.experiment, context.experiment_dir));
-  ArtifactStore &store = *context.store;
+  HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetStageKey(*context.experiment, context.experiment_dir));
+  ArtifactStore& store = *context.store;
   HS_RETURN_IF_ERROR(RequireComplete(store, dataset));
-  HS_ASSIGN_OR_RETURN(std::vector<std::string> items,
-                      ListStageItems(store, dataset));
+  HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, dataset));
   const StageDefinition def{"layout", kLayoutCodeVersion, &config, {dataset}};
   return RunPerFrameStage(
       store, def, items,
-      [&](const std::string &item)
-          -> StatusOr<std::unique_ptr<google::protobuf::Message>> {
+      [&](const std::string& item) -> StatusOr<std::unique_ptr<google::protobuf::Message>> {
         holiscene::Frame frame;
         HS_RETURN_IF_ERROR(store.Get(dataset.ItemKey(item), &frame));
         HS_ASSIGN_OR_RETURN(DepthImage depth, DepthOf(frame));
         std::optional<Eigen::Vector3d> prior;
-        if (config.use_prior())
-          prior = UpPriorOf(frame);
-        auto layout =
-            EstimateLayout(depth, IntrinsicsOf(frame), options, prior);
+        if (config.use_prior()) prior = UpPriorOf(frame);
+        auto layout = EstimateLayout(depth, IntrinsicsOf(frame), options, prior);
         auto out = std::make_unique<holiscene::RoomLayout>();
         if (layout.ok()) {
           ToProto(*layout, out.get());
         } else if (layout.status().code() == StatusCode::kFailedPrecondition) {
-          // Nothing planar in view: the frame still gets a frame of reference,
-          // from the prior or an upright camera, and says so.
-          spdlog::warn("layout: frame {}: {}; using the {}", item,
-                       layout.status().message(),
+          // Nothing planar in view: the frame still gets a frame of reference, from the prior
+          // or an upright camera, and says so.
+          spdlog::warn("layout: frame {}: {}; using the {}", item, layout.status().message(),
                        prior ? "prior" : "camera axis");
           RoomLayout fallback;
-          fallback.room_from_camera =
-              RoomFromCameraForUp(prior.value_or(Eigen::Vector3d(0, -1, 0)));
-          fallback.gravity_source =
-              prior ? GravitySource::kPrior : GravitySource::kCameraAxis;
+          fallback.room_from_camera = RoomFromCameraForUp(prior.value_or(Eigen::Vector3d(0, -1, 0)));
+          fallback.gravity_source = prior ? GravitySource::kPrior : GravitySource::kCameraAxis;
           fallback.prior_given = prior.has_value();
           fallback.prior_used = prior.has_value();
           ToProto(fallback, out.get());
@@ -126,4 +106,4 @@ StatusOr<StageRunSummary> RunLayoutStage(const StageContext &context) {
       context.runner);
 }
 
-} // namespace hs
+}  // namespace hs

@@ -1,6 +1,5 @@
-// Stage "layout" (hs-extract layout): gravity, floor and walls per frame
-// (holiscene.RoomLayout), from the dataset stage's frames. Reads: dataset.
-// Thread-safety: as RunPerFrameStage.
+// Stage "layout" (hs-extract layout): gravity, floor and walls per frame (holiscene.RoomLayout),
+// from the dataset stage's frames. Reads: dataset. Thread-safety: as RunPerFrameStage.
 #pragma once
 
 #include "lib/geometry/layout.h"
@@ -11,14 +10,14 @@ namespace hs {
 
 inline constexpr int kLayoutCodeVersion = 3;
 
-StatusOr<StageKey> LayoutStageKey(const StageContext &context);
-StatusOr<StageRunSummary> RunLayoutStage(const StageContext &context);
+StatusOr<StageKey> LayoutStageKey(const StageContext& context);
+StatusOr<StageRunSummary> RunLayoutStage(const StageContext& context);
 
-LayoutOptions LayoutOptionsFrom(const holiscene::LayoutConfig &config);
-void ToProto(const RoomLayout &layout, holiscene::RoomLayout *out);
+LayoutOptions LayoutOptionsFrom(const holiscene::LayoutConfig& config);
+void ToProto(const RoomLayout& layout, holiscene::RoomLayout* out);
 
-// A room frame for a known up direction (camera frame) and no walls: +y is the
-// camera's forward axis projected on the floor.
-Eigen::Matrix3d RoomFromCameraForUp(const Eigen::Vector3d &up_in_camera);
+// A room frame for a known up direction (camera frame) and no walls: +y is the camera's
+// forward axis projected on the floor.
+Eigen::Matrix3d RoomFromCameraForUp(const Eigen::Vector3d& up_in_camera);
 
-} // namespace hs
+}  // namespace hs

@@ -19,46 +19,36 @@ namespace {
 constexpr int kEdges[12][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 5}, {5, 6},
                                {6, 7}, {7, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
 
-void DrawWireframe(cv::Mat &image, const Cuboid &cuboid,
-                   const Eigen::Matrix3d &camera_from_room, const Intrinsics &k,
-                   const cv::Scalar &color, const std::string &name) {
+void DrawWireframe(cv::Mat& image, const Cuboid& cuboid, const Eigen::Matrix3d& camera_from_room,
+                   const Intrinsics& k, const cv::Scalar& color, const std::string& name) {
   const auto corners = cuboid.Corners();
   std::array<Eigen::Vector3d, 8> cam;
-  for (int i = 0; i < 8; ++i)
-    cam[i] = camera_from_room * corners[i];
-  auto project = [&](const Eigen::Vector3d &p) {
-    return cv::Point2d(k.fx * p.x() / p.z() + k.cx,
-                       k.fy * p.y() / p.z() + k.cy);
+  for (int i = 0; i < 8; ++i) cam[i] = camera_from_room * corners[i];
+  auto project = [&](const Eigen::Vector3d& p) {
+    return cv::Point2d(k.fx * p.x() / p.z() + k.cx, k.fy * p.y() / p.z() + k.cy);
   };
   constexpr double kNear = 0.05;
-  for (const auto &e : kEdges) {
+  for (const auto& e : kEdges) {
     Eigen::Vector3d a = cam[e[0]], b = cam[e[1]];
-    if (a.z() < kNear && b.z() < kNear)
-      continue;
+    if (a.z() < kNear && b.z() < kNear) continue;
     // Clip the edge at the near plane so boxes around the camera still draw.
-    if (a.z() < kNear)
-      a = a + (b - a) * ((kNear - a.z()) / (b.z() - a.z()));
-    if (b.z() < kNear)
-      b = b + (a - b) * ((kNear - b.z()) / (a.z() - b.z()));
+    if (a.z() < kNear) a = a + (b - a) * ((kNear - a.z()) / (b.z() - a.z()));
+    if (b.z() < kNear) b = b + (a - b) * ((kNear - b.z()) / (a.z() - b.z()));
     cv::line(image, project(a), project(b), color, 2, cv::LINE_AA);
   }
-  const Eigen::Vector3d top =
-      camera_from_room *
-      (cuboid.centre + Eigen::Vector3d(0, 0, cuboid.size.z() / 2));
+  const Eigen::Vector3d top = camera_from_room * (cuboid.centre + Eigen::Vector3d(0, 0, cuboid.size.z() / 2));
   if (top.z() > kNear) {
     const cv::Point2d at = project(top);
-    cv::putText(image, name, at + cv::Point2d(1, 1), cv::FONT_HERSHEY_SIMPLEX,
-                0.5, cv::Scalar(0, 0, 0), 2, cv::LINE_AA);
-    cv::putText(image, name, at, cv::FONT_HERSHEY_SIMPLEX, 0.5, color, 1,
-                cv::LINE_AA);
+    cv::putText(image, name, at + cv::Point2d(1, 1), cv::FONT_HERSHEY_SIMPLEX, 0.5,
+                cv::Scalar(0, 0, 0), 2, cv::LINE_AA);
+    cv::putText(image, name, at, cv::FONT_HERSHEY_SIMPLEX, 0.5, color, 1, cv::LINE_AA);
   }
 }
 
-} // namespace
+}  // namespace
 
 cv::Scalar ClassColor(int class_id) {
-  if (class_id <= 0)
-    return cv::Scalar(160, 160, 160);
+  if (class_id <= 0) return cv::Scalar(160, 160, 160);
   // Golden-angle hues: neighbouring ids get distant colours.
   const double hue = std::fmod(class_id * 137.508, 360.0);
   cv::Mat hsv(1, 1, CV_8UC3, cv::Scalar(hue / 2, 220, 255)), bgr;
@@ -67,18 +57,14 @@ cv::Scalar ClassColor(int class_id) {
   return cv::Scalar(c[0], c[1], c[2]);
 }
 
-StatusOr<cv::Mat> RenderFrameView(const StageContext &context,
-                                  const std::string &frame_id) {
-  ArtifactStore &store = *context.store;
-  HS_ASSIGN_OR_RETURN(
-      StageKey dataset,
-      DatasetStageKey(*context.experiment, context.experiment_dir));
+StatusOr<cv::Mat> RenderFrameView(const StageContext& context, const std::string& frame_id) {
+  ArtifactStore& store = *context.store;
+  HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetStageKey(*context.experiment, context.experiment_dir));
   holiscene::Frame frame;
   const Status got = store.Get(dataset.ItemKey(frame_id), &frame);
   if (got.IsNotFound())
-    return Status::NotFound(fmt::format(
-        "frame '{}' is not in the dataset stage {} (hs-import first?)",
-        frame_id, dataset.ToString()));
+    return Status::NotFound(fmt::format("frame '{}' is not in the dataset stage {} (hs-import first?)",
+                                        frame_id, dataset.ToString()));
   HS_RETURN_IF_ERROR(got);
   HS_ASSIGN_OR_RETURN(cv::Mat rgb, RgbOf(frame));
   cv::Mat left;
@@ -92,10 +78,7 @@ StatusOr<cv::Mat> RenderFrameView(const StageContext &context,
     for (int u = 0; u < depth.width; ++u) {
       const float z = depth.At(u, v);
       depth8.at<uint8_t>(v, u) =
-          IsValidDepth(z)
-              ? static_cast<uint8_t>(
-                    std::clamp((z - 0.5f) / 7.5f, 0.0f, 1.0f) * 254 + 1)
-              : 0;
+          IsValidDepth(z) ? static_cast<uint8_t>(std::clamp((z - 0.5f) / 7.5f, 0.0f, 1.0f) * 254 + 1) : 0;
     }
   cv::Mat right;
   cv::applyColorMap(depth8, right, cv::COLORMAP_TURBO);
@@ -108,8 +91,7 @@ StatusOr<cv::Mat> RenderFrameView(const StageContext &context,
   auto layout_key = LayoutStageKey(context);
   holiscene::RoomLayout layout;
   bool have_layout = false;
-  if (layout_key.ok() && store.Get(layout_key->ItemKey(frame_id), &layout).ok())
-    have_layout = true;
+  if (layout_key.ok() && store.Get(layout_key->ItemKey(frame_id), &layout).ok()) have_layout = true;
   std::vector<holiscene::GroundTruthObject> objects;
   if (have_layout && !context.experiment->gt_cuboids().class_map().empty()) {
     auto gt_key = GtCuboidsStageKey(context);
@@ -119,93 +101,69 @@ StatusOr<cv::Mat> RenderFrameView(const StageContext &context,
   }
 
   if (have_layout) {
-    const Eigen::Matrix3d room_from_camera =
-        ToMatrix(layout.room_from_camera());
+    const Eigen::Matrix3d room_from_camera = ToMatrix(layout.room_from_camera());
     const Eigen::Matrix3d camera_from_room = room_from_camera.transpose();
-    for (const auto &o : objects) {
-      if (!o.has_cuboid())
-        continue;
-      const std::string name =
-          o.ignored() ? o.class_name() + " (ignored)" : o.class_name();
+    for (const auto& o : objects) {
+      if (!o.has_cuboid()) continue;
+      const std::string name = o.ignored() ? o.class_name() + " (ignored)" : o.class_name();
       DrawWireframe(left, CuboidFromProto(o.cuboid()), camera_from_room, k,
-                    o.ignored() ? cv::Scalar(128, 128, 128)
-                                : ClassColor(o.class_id()),
-                    name);
+                    o.ignored() ? cv::Scalar(128, 128, 128) : ClassColor(o.class_id()), name);
     }
-    // Top view: the points' footprint, walls, boxes, camera, at a scale fitting
-    // 8 m x 8 m.
-    const double scale = side / 8.0; // pixels per metre
+    // Top view: the points' footprint, walls, boxes, camera, at a scale fitting 8 m x 8 m.
+    const double scale = side / 8.0;  // pixels per metre
     auto to_top = [&](double x, double y) {
       return cv::Point2d(side / 2.0 + x * scale, side - 20 - y * scale);
     };
     for (int v = 0; v < depth.height; v += 4)
       for (int u = 0; u < depth.width; u += 4) {
         const float z = depth.At(u, v);
-        if (!IsValidDepth(z))
-          continue;
-        const Eigen::Vector3d p =
-            room_from_camera * BackProjectPixel(k, u, v, z);
+        if (!IsValidDepth(z)) continue;
+        const Eigen::Vector3d p = room_from_camera * BackProjectPixel(k, u, v, z);
         const cv::Point2d q = to_top(p.x(), p.y());
-        if (q.x < 0 || q.y < 0 || q.x >= side || q.y >= side)
-          continue;
+        if (q.x < 0 || q.y < 0 || q.x >= side || q.y >= side) continue;
         const double h = p.z() - layout.floor_height();
         top.at<cv::Vec3b>(static_cast<int>(q.y), static_cast<int>(q.x)) =
             h < 0.1 ? cv::Vec3b(70, 70, 70) : cv::Vec3b(110, 110, 110);
       }
-    for (const auto &w : layout.walls()) {
+    for (const auto& w : layout.walls()) {
       // n . p = d: the line through d * n along the wall's direction.
       const Eigen::Vector2d n(w.normal().x(), w.normal().y());
       const Eigen::Vector2d p0 = n * w.offset(), dir(-n.y(), n.x());
       cv::line(top, to_top((p0 - 10 * dir).x(), (p0 - 10 * dir).y()),
-               to_top((p0 + 10 * dir).x(), (p0 + 10 * dir).y()),
-               cv::Scalar(200, 200, 80), 2, cv::LINE_AA);
+               to_top((p0 + 10 * dir).x(), (p0 + 10 * dir).y()), cv::Scalar(200, 200, 80), 2,
+               cv::LINE_AA);
     }
-    for (const auto &o : objects) {
-      if (!o.has_cuboid())
-        continue;
+    for (const auto& o : objects) {
+      if (!o.has_cuboid()) continue;
       const auto footprint = CuboidFromProto(o.cuboid()).Footprint();
       std::vector<cv::Point> poly;
-      for (const auto &c : footprint)
-        poly.push_back(to_top(c.x(), c.y()));
-      const cv::Scalar color =
-          o.ignored() ? cv::Scalar(128, 128, 128) : ClassColor(o.class_id());
+      for (const auto& c : footprint) poly.push_back(to_top(c.x(), c.y()));
+      const cv::Scalar color = o.ignored() ? cv::Scalar(128, 128, 128) : ClassColor(o.class_id());
       cv::polylines(top, poly, true, color, 2, cv::LINE_AA);
-      cv::putText(top, o.class_name(), poly[0], cv::FONT_HERSHEY_SIMPLEX, 0.4,
-                  color, 1, cv::LINE_AA);
+      cv::putText(top, o.class_name(), poly[0], cv::FONT_HERSHEY_SIMPLEX, 0.4, color, 1, cv::LINE_AA);
     }
     // Camera and the edges of its field of view.
     const cv::Point2d cam = to_top(0, 0);
     for (double u : {0.0, static_cast<double>(k.width - 1)}) {
-      const Eigen::Vector3d ray =
-          room_from_camera * BackProjectPixel(k, u, k.cy, 1.0);
+      const Eigen::Vector3d ray = room_from_camera * BackProjectPixel(k, u, k.cy, 1.0);
       Eigen::Vector2d d(ray.x(), ray.y());
-      if (d.norm() < 1e-6)
-        continue;
+      if (d.norm() < 1e-6) continue;
       d = d.normalized() * 1.5;
-      cv::line(top, cam, to_top(d.x(), d.y()), cv::Scalar(255, 255, 255), 1,
-               cv::LINE_AA);
+      cv::line(top, cam, to_top(d.x(), d.y()), cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
     }
     cv::circle(top, cam, 5, cv::Scalar(255, 255, 255), cv::FILLED);
-    cv::putText(
-        top,
-        fmt::format("top view, 1 m = {:.0f} px; floor {:.2f} m below camera",
-                    scale, -layout.floor_height()),
-        {8, 18}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(255, 255, 255), 1,
-        cv::LINE_AA);
+    cv::putText(top, fmt::format("top view, 1 m = {:.0f} px; floor {:.2f} m below camera", scale,
+                                 -layout.floor_height()),
+                {8, 18}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   } else {
-    cv::putText(top, "no layout yet (hs-extract layout)", {8, 18},
-                cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1,
-                cv::LINE_AA);
+    cv::putText(top, "no layout yet (hs-extract layout)", {8, 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
+                cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   }
-  cv::putText(left,
-              fmt::format("{} ({})", frame_id,
-                          frame.scene_type().empty() ? frame.source()
-                                                     : frame.scene_type()),
-              {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255),
-              2, cv::LINE_AA);
+  cv::putText(left, fmt::format("{} ({})", frame_id, frame.scene_type().empty() ? frame.source() : frame.scene_type()),
+              {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 2, cv::LINE_AA);
   cv::Mat out;
   cv::hconcat(std::vector<cv::Mat>{left, right, top}, out);
   return out;
 }
 
-} // namespace hs
+}  // namespace hs

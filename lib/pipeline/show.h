@@ -1,8 +1,7 @@
-// hs-show's picture of one frame: the RGB with the ground-truth cuboids drawn
-// as projected wireframes coloured by class and named, the depth as a colour
-// map, and a top-down view of the room (walls, floor extent of the points,
-// cuboid footprints, the camera and its field of view). Draws what the store
-// has: the cuboids and the top view need the layout and gt-cuboids stages.
+// hs-show's picture of one frame: the RGB with the ground-truth cuboids drawn as projected
+// wireframes coloured by class and named, the depth as a colour map, and a top-down view of the
+// room (walls, floor extent of the points, cuboid footprints, the camera and its field of view).
+// Draws what the store has: the cuboids and the top view need the layout and gt-cuboids stages.
 // Thread-safety: pure over the store.
 #pragma once
 
@@ -14,11 +13,9 @@
 
 namespace hs {
 
-StatusOr<cv::Mat> RenderFrameView(const StageContext &context,
-                                  const std::string &frame_id);
+StatusOr<cv::Mat> RenderFrameView(const StageContext& context, const std::string& frame_id);
 
-// A fixed, distinct colour per class id (BGR), so pictures of different frames
-// agree.
+// A fixed, distinct colour per class id (BGR), so pictures of different frames agree.
 cv::Scalar ClassColor(int class_id);
 
-} // namespace hs
+}  // namespace hs

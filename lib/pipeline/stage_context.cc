@@ -4,16 +4,14 @@
 
 namespace hs {
 
-std::string ResolvePath(const std::string &path, const std::string &base) {
+std::string ResolvePath(const std::string& path, const std::string& base) {
   std::filesystem::path p(path);
-  if (p.is_relative())
-    p = std::filesystem::path(base) / p;
+  if (p.is_relative()) p = std::filesystem::path(base) / p;
   return p.lexically_normal().string();
 }
 
-std::string ResolveExperimentPath(const StageContext &context,
-                                  const std::string &path) {
+std::string ResolveExperimentPath(const StageContext& context, const std::string& path) {
   return ResolvePath(path, context.experiment_dir);
 }
 
-} // namespace hs
+}  // namespace hs

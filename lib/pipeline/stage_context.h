@@ -1,5 +1,4 @@
-// What every stage function gets: the store, the experiment, where it lives,
-// how to run.
+// What every stage function gets: the store, the experiment, where it lives, how to run.
 #pragma once
 
 #include <string>
@@ -11,18 +10,16 @@
 namespace hs {
 
 struct StageContext {
-  ArtifactStore *store = nullptr;
-  const holiscene::ExperimentConfig *experiment = nullptr;
-  // Relative paths in the experiment are relative to this directory (the
-  // experiment file's).
+  ArtifactStore* store = nullptr;
+  const holiscene::ExperimentConfig* experiment = nullptr;
+  // Relative paths in the experiment are relative to this directory (the experiment file's).
   std::string experiment_dir = ".";
   RunnerOptions runner;
 };
 
 // `path` as given when absolute, else joined to `base` (lexically normalised).
-std::string ResolvePath(const std::string &path, const std::string &base);
+std::string ResolvePath(const std::string& path, const std::string& base);
 // `path` resolved against the experiment's directory.
-std::string ResolveExperimentPath(const StageContext &context,
-                                  const std::string &path);
+std::string ResolveExperimentPath(const StageContext& context, const std::string& path);
 
-} // namespace hs
+}  // namespace hs

@@ -26,29 +26,25 @@ struct Encoded {
   std::string bytes;
 };
 
-// Hand-over from the workers to the writer; bounded so fast workers cannot
-// outrun the disk.
+// Hand-over from the workers to the writer; bounded so fast workers cannot outrun the disk.
 class BoundedQueue {
-public:
-  BoundedQueue(size_t max_items, int64_t max_bytes)
-      : max_items_(max_items), max_bytes_(max_bytes) {}
+ public:
+  BoundedQueue(size_t max_items, int64_t max_bytes) : max_items_(max_items), max_bytes_(max_bytes) {}
 
   void Push(Encoded e) {
     std::unique_lock lock(mu_);
     not_full_.wait(lock, [&] {
-      return closed_ || q_.empty() ||
-             (q_.size() < max_items_ && bytes_ < max_bytes_);
+      return closed_ || q_.empty() || (q_.size() < max_items_ && bytes_ < max_bytes_);
     });
     bytes_ += static_cast<int64_t>(e.bytes.size());
     q_.push_back(std::move(e));
     not_empty_.notify_one();
   }
   // False when closed and drained.
-  bool Pop(Encoded *out) {
+  bool Pop(Encoded* out) {
     std::unique_lock lock(mu_);
     not_empty_.wait(lock, [&] { return closed_ || !q_.empty(); });
-    if (q_.empty())
-      return false;
+    if (q_.empty()) return false;
     *out = std::move(q_.front());
     q_.pop_front();
     bytes_ -= static_cast<int64_t>(out->bytes.size());
@@ -62,7 +58,7 @@ public:
     not_full_.notify_all();
   }
 
-private:
+ private:
   std::mutex mu_;
   std::condition_variable not_full_, not_empty_;
   std::deque<Encoded> q_;
@@ -72,76 +68,67 @@ private:
   bool closed_ = false;
 };
 
-} // namespace
+}  // namespace
 
-StageKey KeyOf(const StageDefinition &def, std::string *canonical_text) {
-  return ComputeStageKey(def.stage, def.code_version, *def.config, def.inputs,
-                         canonical_text);
+StageKey KeyOf(const StageDefinition& def, std::string* canonical_text) {
+  return ComputeStageKey(def.stage, def.code_version, *def.config, def.inputs, canonical_text);
 }
 
-StatusOr<holiscene::Manifest> ReadManifest(ArtifactStore &store,
-                                           const StageKey &key) {
+StatusOr<holiscene::Manifest> ReadManifest(ArtifactStore& store, const StageKey& key) {
   holiscene::Manifest m;
   const Status s = store.Get(key.ManifestKey(), &m);
   if (s.IsNotFound())
-    return Status::NotFound(
-        fmt::format("{}: stage {} has not run", store.dir(), key.ToString()));
+    return Status::NotFound(fmt::format("{}: stage {} has not run", store.dir(), key.ToString()));
   HS_RETURN_IF_ERROR(s);
   return m;
 }
 
-Status RequireComplete(ArtifactStore &store, const StageKey &key) {
+Status RequireComplete(ArtifactStore& store, const StageKey& key) {
   auto m = ReadManifest(store, key);
   if (!m.ok()) {
     if (m.status().IsNotFound())
-      return Status::FailedPrecondition(
-          fmt::format("{}: input stage {} has not run: run it first",
-                      store.dir(), key.ToString()));
+      return Status::FailedPrecondition(fmt::format(
+          "{}: input stage {} has not run: run it first", store.dir(), key.ToString()));
     return m.status();
   }
   if (!m->complete())
     return Status::FailedPrecondition(fmt::format(
-        "{}: input stage {} is incomplete ({}/{} items): rerun it to finish",
-        store.dir(), key.ToString(), m->items_done(), m->items_expected()));
+        "{}: input stage {} is incomplete ({}/{} items): rerun it to finish", store.dir(),
+        key.ToString(), m->items_done(), m->items_expected()));
   return Status::OK();
 }
 
-StatusOr<StageRunSummary>
-RunPerFrameStage(ArtifactStore &store, const StageDefinition &def,
-                 const std::vector<std::string> &items,
-                 const ComputeFn &compute, const RunnerOptions &options,
-                 const std::vector<StageLevelItem> &stage_items) {
+StatusOr<StageRunSummary> RunPerFrameStage(ArtifactStore& store, const StageDefinition& def,
+                                           const std::vector<std::string>& items,
+                                           const ComputeFn& compute,
+                                           const RunnerOptions& options,
+                                           const std::vector<StageLevelItem>& stage_items) {
   const auto start = std::chrono::steady_clock::now();
   HS_RETURN_IF_ERROR(ValidateStageName(def.stage));
   if (def.config == nullptr)
-    return Status::InvalidArgument(
-        fmt::format("stage {}: no config section given", def.stage));
+    return Status::InvalidArgument(fmt::format("stage {}: no config section given", def.stage));
   {
     std::unordered_set<std::string> seen;
-    for (const std::string &item : items) {
-      HS_RETURN_IF_ERROR(
-          ValidateItemName(item).WithContext("stage " + def.stage));
+    for (const std::string& item : items) {
+      HS_RETURN_IF_ERROR(ValidateItemName(item).WithContext("stage " + def.stage));
       if (IsStageLevelItem(item))
         return Status::InvalidArgument(
-            fmt::format("stage {}: frame item '{}' may not start with '@'",
-                        def.stage, item));
+            fmt::format("stage {}: frame item '{}' may not start with '@'", def.stage, item));
       if (!seen.insert(item).second)
         return Status::InvalidArgument(
             fmt::format("stage {}: item '{}' listed twice", def.stage, item));
     }
   }
-  for (const StageLevelItem &extra : stage_items) {
-    if (!IsStageLevelItem(extra.item) || extra.item == kManifestItem ||
-        extra.message == nullptr)
-      return Status::InvalidArgument(
-          fmt::format("stage {}: stage-level item '{}' must start with '@' and "
-                      "have a value",
-                      def.stage, extra.item));
+  for (const StageLevelItem& extra : stage_items) {
+    if (!IsStageLevelItem(extra.item) || extra.item == kManifestItem || extra.message == nullptr)
+      return Status::InvalidArgument(fmt::format(
+          "stage {}: stage-level item '{}' must start with '@' and have a value", def.stage,
+          extra.item));
   }
   std::string config_text;
   StageRunSummary summary;
   summary.key = KeyOf(def, &config_text);
-  const StageKey &key = summary.key;
+  const StageKey& key = summary.key;
 
   // What is there already.
   holiscene::Manifest manifest;
@@ -150,42 +137,35 @@ RunPerFrameStage(ArtifactStore &store, const StageDefinition &def,
   {
     HS_ASSIGN_OR_RETURN(auto txn, store.env().BeginRead());
     const Status s = GetMessage(*txn, key.ManifestKey(), &manifest);
-    if (s.ok())
-      have_manifest = true;
-    else if (!s.IsNotFound())
-      return s;
+    if (s.ok()) have_manifest = true;
+    else if (!s.IsNotFound()) return s;
     if (have_manifest && manifest.complete()) {
       summary.cache_hit = true;
       summary.skipped = manifest.items_done();
-      spdlog::info("{}: cache hit ({} items)", key.ToString(),
-                   manifest.items_done());
+      spdlog::info("{}: cache hit ({} items)", key.ToString(), manifest.items_done());
       return summary;
     }
     const std::string prefix = key.Prefix();
-    HS_RETURN_IF_ERROR(
-        ScanPrefix(*txn, prefix, [&](std::string_view k, std::string_view) {
-          const std::string_view item = k.substr(prefix.size());
-          if (!IsStageLevelItem(item))
-            done.emplace(item);
-          return true;
-        }));
+    HS_RETURN_IF_ERROR(ScanPrefix(*txn, prefix, [&](std::string_view k, std::string_view) {
+      const std::string_view item = k.substr(prefix.size());
+      if (!IsStageLevelItem(item)) done.emplace(item);
+      return true;
+    }));
   }
   std::vector<std::string> pending;
-  for (const std::string &item : items)
-    if (!done.count(item))
-      pending.push_back(item);
+  for (const std::string& item : items)
+    if (!done.count(item)) pending.push_back(item);
   summary.skipped = static_cast<int64_t>(items.size() - pending.size());
   if (summary.skipped > 0)
-    spdlog::info("{}: resuming, {} of {} items already committed",
-                 key.ToString(), summary.skipped, items.size());
+    spdlog::info("{}: resuming, {} of {} items already committed", key.ToString(),
+                 summary.skipped, items.size());
 
   if (!have_manifest) {
     manifest.set_stage(def.stage);
     manifest.set_key_hex(key.hex());
     manifest.set_code_version(def.code_version);
     manifest.set_config_text(config_text);
-    for (const StageKey &in : def.inputs)
-      manifest.add_input_keys(in.ToString());
+    for (const StageKey& in : def.inputs) manifest.add_input_keys(in.ToString());
   }
   manifest.set_items_expected(static_cast<int64_t>(items.size()));
   manifest.set_tool_version(HS_VERSION);
@@ -193,22 +173,19 @@ RunPerFrameStage(ArtifactStore &store, const StageDefinition &def,
   const double previous_seconds = manifest.wall_seconds();
   int64_t items_done = summary.skipped;
 
-  auto commit_batch = [&](std::vector<Encoded> &batch) -> Status {
+  auto commit_batch = [&](std::vector<Encoded>& batch) -> Status {
     HS_ASSIGN_OR_RETURN(auto txn, store.env().BeginWrite());
-    for (const Encoded &e : batch)
-      HS_RETURN_IF_ERROR(txn->Put(key.ItemKey(e.item), e.bytes));
+    for (const Encoded& e : batch) HS_RETURN_IF_ERROR(txn->Put(key.ItemKey(e.item), e.bytes));
     items_done += static_cast<int64_t>(batch.size());
     manifest.set_items_done(items_done);
     const bool complete = items_done == static_cast<int64_t>(items.size());
     if (complete)
-      for (const StageLevelItem &extra : stage_items)
-        HS_RETURN_IF_ERROR(
-            PutMessage(*txn, key.ItemKey(extra.item), *extra.message));
+      for (const StageLevelItem& extra : stage_items)
+        HS_RETURN_IF_ERROR(PutMessage(*txn, key.ItemKey(extra.item), *extra.message));
     manifest.set_complete(complete);
     manifest.set_wall_seconds(
         previous_seconds +
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-            .count());
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     manifest.set_updated_unix(static_cast<int64_t>(std::time(nullptr)));
     HS_RETURN_IF_ERROR(PutMessage(*txn, key.ManifestKey(), manifest));
     HS_RETURN_IF_ERROR(txn->Commit());
@@ -216,8 +193,7 @@ RunPerFrameStage(ArtifactStore &store, const StageDefinition &def,
     return Status::OK();
   };
 
-  Progress progress(def.stage, static_cast<int64_t>(items.size()), "items",
-                    options.progress);
+  Progress progress(def.stage, static_cast<int64_t>(items.size()), "items", options.progress);
   progress.Advance(summary.skipped);
 
   const int batch_items = std::max(1, options.batch_items);
@@ -227,58 +203,48 @@ RunPerFrameStage(ArtifactStore &store, const StageDefinition &def,
   std::atomic<bool> writer_failed{false};
   std::thread workers([&] {
     worker_status = ParallelFor(
-        static_cast<int64_t>(pending.size()), options.threads,
-        [&](int64_t i) -> Status {
+        static_cast<int64_t>(pending.size()), options.threads, [&](int64_t i) -> Status {
           if (writer_failed.load())
             return Status::FailedPrecondition("stopped: the writer failed");
-          const std::string &item = pending[i];
+          const std::string& item = pending[i];
           auto message = compute(item);
           if (!message.ok())
-            return message.status().WithContext(
-                fmt::format("stage {}, item {}", def.stage, item));
+            return message.status().WithContext(fmt::format("stage {}, item {}", def.stage, item));
           auto bytes = EncodeEnvelope(**message);
-          if (!bytes.ok())
-            return bytes.status();
+          if (!bytes.ok()) return bytes.status();
           queue.Push({item, std::move(bytes).value()});
           return Status::OK();
         });
     queue.Close();
   });
 
-  // The writer: this thread. On a commit failure it keeps draining so workers
-  // can finish.
+  // The writer: this thread. On a commit failure it keeps draining so workers can finish.
   Status writer_status;
   std::vector<Encoded> batch;
   int64_t bytes_in_batch = 0;
   Encoded e;
   while (queue.Pop(&e)) {
-    if (!writer_status.ok())
-      continue;
+    if (!writer_status.ok()) continue;
     bytes_in_batch += static_cast<int64_t>(e.bytes.size());
     batch.push_back(std::move(e));
     progress.Advance(1);
     summary.computed++;
-    if (static_cast<int>(batch.size()) >= batch_items ||
-        bytes_in_batch >= batch_bytes) {
+    if (static_cast<int>(batch.size()) >= batch_items || bytes_in_batch >= batch_bytes) {
       writer_status = commit_batch(batch);
       writer_failed.store(!writer_status.ok());
       bytes_in_batch = 0;
     }
   }
   workers.join();
-  // What the workers finished before an error is still good: commit it, then
-  // report.
-  if (writer_status.ok())
-    writer_status = commit_batch(batch);
+  // What the workers finished before an error is still good: commit it, then report.
+  if (writer_status.ok()) writer_status = commit_batch(batch);
   progress.Finish();
-  summary.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-          .count();
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   HS_RETURN_IF_ERROR(writer_status);
   HS_RETURN_IF_ERROR(worker_status);
-  spdlog::info("{}: {} computed, {} resumed, {:.2f} s", key.ToString(),
-               summary.computed, summary.skipped, summary.seconds);
+  spdlog::info("{}: {} computed, {} resumed, {:.2f} s", key.ToString(), summary.computed,
+               summary.skipped, summary.seconds);
   return summary;
 }
 
-} // namespace hs
+}  // namespace hs

@@ -1,5 +1,4 @@
-// Tests for lib/core: Status, hashing, seeded randomness, ParallelFor, progress
-// formatting.
+// Tests for lib/core: Status, hashing, seeded randomness, ParallelFor, progress formatting.
 #include <atomic>
 #include <set>
 #include <string>
@@ -17,12 +16,11 @@ namespace hs {
 namespace {
 
 StatusOr<int> Half(int x) {
-  if (x % 2 != 0)
-    return Status::InvalidArgument("field 'x': odd");
+  if (x % 2 != 0) return Status::InvalidArgument("field 'x': odd");
   return x / 2;
 }
 
-Status Quarter(int x, int *out) {
+Status Quarter(int x, int* out) {
   HS_ASSIGN_OR_RETURN(int h, Half(x));
   HS_ASSIGN_OR_RETURN(int q, Half(h));
   *out = q;
@@ -35,8 +33,7 @@ TEST(StatusTest, CodesMessagesAndMacros) {
   const Status s = Status::Corruption("key 'a/b': checksum mismatch");
   EXPECT_TRUE(s.IsCorruption());
   EXPECT_EQ(s.ToString(), "Corruption: key 'a/b': checksum mismatch");
-  EXPECT_EQ(s.WithContext("cache").message(),
-            "cache: key 'a/b': checksum mismatch");
+  EXPECT_EQ(s.WithContext("cache").message(), "cache: key 'a/b': checksum mismatch");
   int q = 0;
   EXPECT_TRUE(Quarter(8, &q).ok());
   EXPECT_EQ(q, 2);
@@ -66,8 +63,8 @@ TEST(HashTest, HexRoundTripAndFraming) {
   EXPECT_NE(HashParts64({"ab", "c"}), HashParts64({"a", "bc"}));
 }
 
-// XXH3-128 of the empty input (seed 0), as xxHash publishes it: if the library
-// or our hex form changed, every stage key would move silently.
+// XXH3-128 of the empty input (seed 0), as xxHash publishes it: if the library or our hex
+// form changed, every stage key would move silently.
 TEST(HashTest, KnownAnswer) {
   EXPECT_EQ(HashBytes128("").ToHex(), "99aa06d3014798d86001c324468d497f");
 }
@@ -100,8 +97,7 @@ TEST(RngTest, DeterministicPerItemAndWellSpread) {
   EXPECT_NEAR(sum / n, 0.0, 0.01);
   EXPECT_NEAR(sum2 / n, 1.0, 0.02);
   EXPECT_NEAR(usum / n, 0.5, 0.005);
-  for (int c10 : counts)
-    EXPECT_NEAR(c10, n / 10, n / 100);
+  for (int c10 : counts) EXPECT_NEAR(c10, n / 10, n / 100);
 }
 
 TEST(ThreadPoolTest, VisitsEveryIndexOnceAndReportsLowestError) {
@@ -111,12 +107,10 @@ TEST(ThreadPoolTest, VisitsEveryIndexOnceAndReportsLowestError) {
                   hits[i]++;
                   return Status::OK();
                 }).ok());
-    for (auto &h : hits)
-      EXPECT_EQ(h.load(), 1);
+    for (auto& h : hits) EXPECT_EQ(h.load(), 1);
   }
   const Status s = ParallelFor(100, 1, [](int64_t i) {
-    return i >= 40 ? Status::InvalidArgument("item " + std::to_string(i))
-                   : Status::OK();
+    return i >= 40 ? Status::InvalidArgument("item " + std::to_string(i)) : Status::OK();
   });
   EXPECT_EQ(s.message(), "item 40");
   EXPECT_EQ(ResolveThreads(3), 3);
@@ -126,8 +120,7 @@ TEST(ThreadPoolTest, VisitsEveryIndexOnceAndReportsLowestError) {
 TEST(ProgressTest, FormatsCountsRateAndTimeLeft) {
   EXPECT_EQ(FormatProgress("layout", 50, 200, 10.0, "frames"),
             "layout 50/200 (25.0%)  5 frames/s  0:30 left");
-  EXPECT_EQ(FormatProgress("layout", 0, 200, 0.0, "frames"),
-            "layout 0/200 (0.0%)");
+  EXPECT_EQ(FormatProgress("layout", 0, 200, 0.0, "frames"), "layout 0/200 (0.0%)");
   EXPECT_EQ(FormatDuration(3725), "1:02:05");
   EXPECT_EQ(FormatDuration(65), "1:05");
   EXPECT_EQ(FormatDuration(-1), "?");
@@ -137,5 +130,5 @@ TEST(ProgressTest, FormatsCountsRateAndTimeLeft) {
   EXPECT_EQ(p.done(), 7);
 }
 
-} // namespace
-} // namespace hs
+}  // namespace
+}  // namespace hs

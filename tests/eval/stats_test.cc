@@ -22,5 +22,5 @@ TEST(StatsTest, QuantilesInterpolateBetweenOrderStatistics) {
   EXPECT_DOUBLE_EQ(s.max, 5);
 }
 
-} // namespace
-} // namespace hs
+}  // namespace
+}  // namespace hs

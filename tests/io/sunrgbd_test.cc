@@ -1,5 +1,4 @@
-// The SUN RGB-D reader on the two real frames in
-// shared/data/real/sunrgbd-frames.
+// The SUN RGB-D reader on the two real frames in shared/data/real/sunrgbd-frames.
 #include <cmath>
 
 #include <Eigen/Dense>
@@ -11,8 +10,7 @@
 namespace hs {
 namespace {
 
-const std::string kSun =
-    std::string(HS_SHARED_DIR) + "/data/real/sunrgbd-frames";
+const std::string kSun = std::string(HS_SHARED_DIR) + "/data/real/sunrgbd-frames";
 
 TEST(SunRgbdTest, ListsAndReadsCalibrationAndBoxes) {
   auto names = ListSunFrames(kSun);
@@ -44,8 +42,8 @@ TEST(SunRgbdTest, ProjectsTheCloudBackToOnePointPerPixel) {
   EXPECT_EQ(f->rgb.cols, 730);
   EXPECT_EQ(f->rgb.rows, 530);
   EXPECT_EQ(f->points, 280961);
-  // The cloud came from this camera's pixels: with the right conventions nearly
-  // every point lands in the image and no two share a pixel.
+  // The cloud came from this camera's pixels: with the right conventions nearly every point
+  // lands in the image and no two share a pixel.
   EXPECT_GT(f->projected, 0.995 * f->points);
   EXPECT_EQ(cv::countNonZero(f->depth_mm), f->projected);
   double lo, hi;
@@ -64,5 +62,5 @@ TEST(SunRgbdTest, MissingPiecesAreNamed) {
   EXPECT_NE(f.status().message().find("000003"), std::string::npos);
 }
 
-} // namespace
-} // namespace hs
+}  // namespace
+}  // namespace hs

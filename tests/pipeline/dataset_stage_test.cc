@@ -1,5 +1,4 @@
-// The dataset stage over a folder: import, cache hit, content-derived key,
-// clean failure.
+// The dataset stage over a folder: import, cache hit, content-derived key, clean failure.
 #include <filesystem>
 #include <fstream>
 
@@ -13,10 +12,9 @@ namespace hs {
 namespace {
 
 namespace fs = std::filesystem;
-const std::string kFrames =
-    std::string(HS_SHARED_DIR) + "/data/real/nyuv2-frames";
+const std::string kFrames = std::string(HS_SHARED_DIR) + "/data/real/nyuv2-frames";
 
-holiscene::ExperimentConfig Folder(const std::string &path) {
+holiscene::ExperimentConfig Folder(const std::string& path) {
   holiscene::ExperimentConfig e;
   e.mutable_dataset()->set_path(path);
   return e;
@@ -55,8 +53,7 @@ TEST(DatasetStageTest, KeyFollowsContentNotLocation) {
   testing_util::TempDir dir;
   fs::copy(kFrames, dir.Sub("copy"));
   auto original = DatasetStageKey(Folder(kFrames), "/");
-  auto copied = DatasetStageKey(Folder("copy"),
-                                dir.path()); // relative to the experiment dir
+  auto copied = DatasetStageKey(Folder("copy"), dir.path());  // relative to the experiment dir
   ASSERT_TRUE(original.ok() && copied.ok());
   EXPECT_EQ(*original, *copied);
   std::ofstream(dir.Sub("copy/nyu0002-depth-mm.png"), std::ios::app) << '\0';
@@ -71,15 +68,13 @@ TEST(DatasetStageTest, KeyFollowsContentNotLocation) {
 TEST(DatasetStageTest, ABadFrameLeavesNoCompleteStage) {
   testing_util::TempDir dir;
   fs::copy(kFrames, dir.Sub("frames"));
-  fs::copy_file(kFrames + "/nyu0001-rgb.png",
-                dir.Sub("frames/nyu0014-depth-mm.png"),
+  fs::copy_file(kFrames + "/nyu0001-rgb.png", dir.Sub("frames/nyu0014-depth-mm.png"),
                 fs::copy_options::overwrite_existing);
   auto store = ArtifactStore::Open(dir.Sub("cache"));
   const auto experiment = Folder(dir.Sub("frames"));
   auto run = RunDatasetStage(**store, experiment, "/", Quiet());
   ASSERT_FALSE(run.ok());
-  EXPECT_NE(run.status().message().find("nyu0014-depth-mm.png"),
-            std::string::npos)
+  EXPECT_NE(run.status().message().find("nyu0014-depth-mm.png"), std::string::npos)
       << run.status().message();
   auto key = DatasetStageKey(experiment, "/");
   ASSERT_TRUE(key.ok());
@@ -91,8 +86,7 @@ TEST(DatasetStageTest, ABadFrameLeavesNoCompleteStage) {
 TEST(DatasetStageTest, ImportsTheRealSunRgbdFramesWithTheirBoxes) {
   testing_util::TempDir dir;
   auto store = ArtifactStore::Open(dir.Sub("cache"));
-  auto experiment =
-      Folder(std::string(HS_SHARED_DIR) + "/data/real/sunrgbd-frames");
+  auto experiment = Folder(std::string(HS_SHARED_DIR) + "/data/real/sunrgbd-frames");
   experiment.mutable_dataset()->set_source(holiscene::DatasetConfig::SUNRGBD);
   auto run = RunDatasetStage(**store, experiment, "/", Quiet());
   ASSERT_TRUE(run.ok()) << run.status().ToString();
@@ -116,10 +110,9 @@ TEST(DatasetStageTest, AMissingNyuFileIsNotFoundNamingIt) {
   experiment.mutable_dataset()->set_source(holiscene::DatasetConfig::NYUV2);
   auto run = RunDatasetStage(**store, experiment, "/", Quiet());
   EXPECT_FALSE(run.ok());
-  EXPECT_NE(run.status().message().find("nyu_depth_v2_labeled.mat"),
-            std::string::npos)
+  EXPECT_NE(run.status().message().find("nyu_depth_v2_labeled.mat"), std::string::npos)
       << run.status().message();
 }
 
-} // namespace
-} // namespace hs
+}  // namespace
+}  // namespace hs

@@ -9,7 +9,7 @@
 namespace hs {
 namespace {
 
-std::string Write(const testing_util::TempDir &dir, const std::string &text) {
+std::string Write(const testing_util::TempDir& dir, const std::string& text) {
   const std::string path = dir.Sub("experiment.pbtxt");
   std::ofstream(path) << text;
   return path;
@@ -17,8 +17,7 @@ std::string Write(const testing_util::TempDir &dir, const std::string &text) {
 
 TEST(ExperimentTest, LoadsWithDefaultsAndMapsRuntimeOptions) {
   testing_util::TempDir dir;
-  auto e = LoadExperiment(
-      Write(dir, "name: \"t\"\nruntime { threads: 3 batch_frames: 5 }\n"));
+  auto e = LoadExperiment(Write(dir, "name: \"t\"\nruntime { threads: 3 batch_frames: 5 }\n"));
   ASSERT_TRUE(e.ok()) << e.status().ToString();
   EXPECT_EQ(e->seed(), 1u);
   EXPECT_EQ(e->runtime().batch_megabytes(), 64);
@@ -30,13 +29,11 @@ TEST(ExperimentTest, LoadsWithDefaultsAndMapsRuntimeOptions) {
 
 TEST(ExperimentTest, UnknownFieldFailsWithItsLineNumber) {
   testing_util::TempDir dir;
-  const std::string path = Write(
-      dir,
-      "name: \"t\"\n# a comment\nruntime {\n  threads: 2\n  thread: 4\n}\n");
+  const std::string path =
+      Write(dir, "name: \"t\"\n# a comment\nruntime {\n  threads: 2\n  thread: 4\n}\n");
   auto e = LoadExperiment(path);
   ASSERT_TRUE(e.status().IsInvalidArgument());
-  EXPECT_EQ(e.status().message().rfind(path + ":5:", 0), 0u)
-      << e.status().message();
+  EXPECT_EQ(e.status().message().rfind(path + ":5:", 0), 0u) << e.status().message();
   EXPECT_NE(e.status().message().find("thread"), std::string::npos);
 }
 
@@ -46,9 +43,8 @@ TEST(ExperimentTest, OutOfRangeValueFailsNamingTheField) {
   auto e = LoadExperiment(path);
   ASSERT_TRUE(e.status().IsInvalidArgument());
   EXPECT_EQ(e.status().message(),
-            path +
-                ":2:3: field 'runtime.verbosity' = 7 is out of range [0, 2]");
+            path + ":2:3: field 'runtime.verbosity' = 7 is out of range [0, 2]");
 }
 
-} // namespace
-} // namespace hs
+}  // namespace
+}  // namespace hs

@@ -1,5 +1,5 @@
-// hs-cache end to end over a store written by the fixture stage: ls, show,
-// verify, rm, stats, and how it finds the store (--cache, HS_CACHE).
+// hs-cache end to end over a store written by the fixture stage: ls, show, verify, rm, stats,
+// and how it finds the store (--cache, HS_CACHE).
 #include <cstdlib>
 
 #include <gtest/gtest.h>
@@ -15,8 +15,8 @@ using testing_util::TempDir;
 TEST(HsCacheTest, ListsShowsVerifiesAndRemoves) {
   TempDir dir;
   const std::string cache = dir.Sub("cache");
-  const auto made = RunProcess(
-      {HS_STAGE_CHILD_BIN, cache, "fixture", "7", "300", "0", "1", "2"});
+  const auto made =
+      RunProcess({HS_STAGE_CHILD_BIN, cache, "fixture", "7", "300", "0", "1", "2"});
   ASSERT_EQ(made.exit_code, 0) << made.err;
   const std::string key = testing_util::StageKeyFromChildOutput(made.out);
   const std::string hex = key.substr(key.find('/') + 1);
@@ -34,23 +34,17 @@ TEST(HsCacheTest, ListsShowsVerifiesAndRemoves) {
   EXPECT_NE(show.out.find("payload_bytes: 300"), std::string::npos) << show.out;
   EXPECT_NE(show.out.find("complete: true"), std::string::npos) << show.out;
 
-  auto value =
-      RunProcess({HS_CACHE_BIN, "--cache", cache, "show", key + "/000003"});
+  auto value = RunProcess({HS_CACHE_BIN, "--cache", cache, "show", key + "/000003"});
   ASSERT_EQ(value.exit_code, 0) << value.err;
-  EXPECT_NE(value.out.find("holiscene.test.FixturePayload"), std::string::npos)
-      << value.out;
+  EXPECT_NE(value.out.find("holiscene.test.FixturePayload"), std::string::npos) << value.out;
   EXPECT_NE(value.out.find("fields by number"), std::string::npos) << value.out;
   // A schema hs-cache links is shown by field name.
-  auto manifest =
-      RunProcess({HS_CACHE_BIN, "--cache", cache, "show", key + "/@manifest"});
+  auto manifest = RunProcess({HS_CACHE_BIN, "--cache", cache, "show", key + "/@manifest"});
   ASSERT_EQ(manifest.exit_code, 0) << manifest.err;
-  EXPECT_NE(manifest.out.find("# holiscene.Manifest"), std::string::npos)
-      << manifest.out;
-  EXPECT_NE(manifest.out.find("stage: \"fixture\""), std::string::npos)
-      << manifest.out;
+  EXPECT_NE(manifest.out.find("# holiscene.Manifest"), std::string::npos) << manifest.out;
+  EXPECT_NE(manifest.out.find("stage: \"fixture\""), std::string::npos) << manifest.out;
 
-  auto missing =
-      RunProcess({HS_CACHE_BIN, "--cache", cache, "show", key + "/999999"});
+  auto missing = RunProcess({HS_CACHE_BIN, "--cache", cache, "show", key + "/999999"});
   EXPECT_EQ(missing.exit_code, 1);
   EXPECT_NE(missing.err.find("999999"), std::string::npos) << missing.err;
 
@@ -76,9 +70,7 @@ TEST(HsCacheTest, ListsShowsVerifiesAndRemoves) {
 TEST(HsCacheTest, FindsTheStoreThroughHsCacheAndRefusesToInventOne) {
   TempDir dir;
   const std::string cache = dir.Sub("via_env");
-  ASSERT_EQ(RunProcess({HS_STAGE_CHILD_BIN, cache, "fixture", "2", "10", "0",
-                        "1", "1"})
-                .exit_code,
+  ASSERT_EQ(RunProcess({HS_STAGE_CHILD_BIN, cache, "fixture", "2", "10", "0", "1", "1"}).exit_code,
             0);
   setenv("HS_CACHE", cache.c_str(), 1);
   auto ls = RunProcess({HS_CACHE_BIN, "ls"});
@@ -89,12 +81,11 @@ TEST(HsCacheTest, FindsTheStoreThroughHsCacheAndRefusesToInventOne) {
   auto none = RunProcess({HS_CACHE_BIN, "--cache", dir.Sub("absent"), "ls"});
   EXPECT_EQ(none.exit_code, 1);
   EXPECT_NE(none.err.find("absent"), std::string::npos) << none.err;
-  EXPECT_EQ(none.err.find('\n'), none.err.size() - 1)
-      << "one line: " << none.err;
+  EXPECT_EQ(none.err.find('\n'), none.err.size() - 1) << "one line: " << none.err;
 
   auto usage = RunProcess({HS_CACHE_BIN, "--cache", cache, "frobnicate"});
   EXPECT_NE(usage.exit_code, 0);
 }
 
-} // namespace
-} // namespace hs
+}  // namespace
+}  // namespace hs

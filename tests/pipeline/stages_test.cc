@@ -1,16 +1,16 @@
-// Layout, gt-cuboids, hs-eval and hs-show over the real SUN RGB-D and NYU
-// frames, in a temporary store: real outcomes, cache hits on the second run.
+// Layout, gt-cuboids, hs-eval and hs-show over the real SUN RGB-D and NYU frames, in a
+// temporary store: real outcomes, cache hits on the second run.
 #include <cmath>
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
 #include "lib/core/proto_text.h"
-#include "lib/pipeline/class_map.h"
 #include "lib/pipeline/dataset_stage.h"
 #include "lib/pipeline/evaluate.h"
 #include "lib/pipeline/gt_cuboids_stage.h"
 #include "lib/pipeline/layout_stage.h"
+#include "lib/pipeline/class_map.h"
 #include "lib/pipeline/show.h"
 #include "schemas/dataset.pb.h"
 #include "tests/store/test_util.h"
@@ -22,7 +22,7 @@ const std::string kShared = HS_SHARED_DIR;
 const std::string kRepo = HS_SOURCE_DIR;
 
 class StagesTest : public ::testing::Test {
-protected:
+ protected:
   void Open() {
     auto store = ArtifactStore::Open(dir_.Sub("cache"));
     ASSERT_TRUE(store.ok());
@@ -48,10 +48,8 @@ protected:
 
 TEST_F(StagesTest, SunRgbdLayoutAgreesWithRtiltAndBoxesAreKept) {
   experiment_.mutable_dataset()->set_source(holiscene::DatasetConfig::SUNRGBD);
-  experiment_.mutable_dataset()->set_path(kShared +
-                                          "/data/real/sunrgbd-frames");
-  experiment_.mutable_gt_cuboids()->set_class_map(
-      kRepo + "/configs/classes/sunrgbd21.pbtxt");
+  experiment_.mutable_dataset()->set_path(kShared + "/data/real/sunrgbd-frames");
+  experiment_.mutable_gt_cuboids()->set_class_map(kRepo + "/configs/classes/sunrgbd21.pbtxt");
   Open();
   RunAll();
   // The project's target: within 3 degrees of the dataset's own Rtilt.
@@ -65,19 +63,16 @@ TEST_F(StagesTest, SunRgbdLayoutAgreesWithRtiltAndBoxesAreKept) {
   ASSERT_TRUE(gt_key.ok());
   holiscene::FrameTruth truth;
   ASSERT_TRUE(store_->Get(gt_key->ItemKey("000001"), &truth).ok());
-  // bed, night_stand, dresser map to classes; ottoman, dresser_mirror and lamp
-  // do not.
+  // bed, night_stand, dresser map to classes; ottoman, dresser_mirror and lamp do not.
   ASSERT_EQ(truth.objects_size(), 3);
   EXPECT_EQ(truth.objects(0).class_name(), "bed");
   EXPECT_EQ(truth.objects(1).class_name(), "chest");
-  // Moving the box into our room frame keeps its size and, give or take the
-  // frames' yaw, its distance from the camera.
-  const auto &bed = truth.objects(0).cuboid();
+  // Moving the box into our room frame keeps its size and, give or take the frames' yaw, its
+  // distance from the camera.
+  const auto& bed = truth.objects(0).cuboid();
   EXPECT_NEAR(bed.size().z(), 2 * 0.984807, 1e-9);
-  const double distance =
-      std::hypot(bed.centre().x(), bed.centre().y(), bed.centre().z());
-  // (to 1e-4: the file gives Rtilt to five digits, so it is orthonormal only to
-  // about that)
+  const double distance = std::hypot(bed.centre().x(), bed.centre().y(), bed.centre().z());
+  // (to 1e-4: the file gives Rtilt to five digits, so it is orthonormal only to about that)
   EXPECT_NEAR(distance, std::hypot(1.047307, 4.168696, -0.246859), 1e-4);
 
   // Second runs are cache hits.
@@ -91,27 +86,24 @@ TEST_F(StagesTest, SunRgbdLayoutAgreesWithRtiltAndBoxesAreKept) {
 
 TEST_F(StagesTest, NyuFramesGetFittedCuboidsAndAPicture) {
   experiment_.mutable_dataset()->set_path(kShared + "/data/real/nyuv2-frames");
-  experiment_.mutable_gt_cuboids()->set_class_map(
-      kRepo + "/configs/classes/nyu13-to-21.pbtxt");
-  experiment_.mutable_eval()->set_nyu_rotations(
-      kShared + "/data/real/nyuv2-meta/camera_rotations_NYU.txt");
+  experiment_.mutable_gt_cuboids()->set_class_map(kRepo + "/configs/classes/nyu13-to-21.pbtxt");
+  experiment_.mutable_eval()->set_nyu_rotations(kShared +
+                                                "/data/real/nyuv2-meta/camera_rotations_NYU.txt");
   Open();
   RunAll();
   auto e = EvaluateLayout(context_);
   ASSERT_TRUE(e.ok()) << e.status().ToString();
   EXPECT_EQ(e->frames, 5);
   EXPECT_EQ(e->truth, "nyu-rotations");
-  EXPECT_LT(e->gravity_error_deg.median,
-            5.0); // a sanity bound: the figure goes in the notes
+  EXPECT_LT(e->gravity_error_deg.median, 5.0);  // a sanity bound: the figure goes in the notes
 
   auto gt_key = GtCuboidsStageKey(context_);
   ASSERT_TRUE(gt_key.ok());
   holiscene::FrameTruth truth;
   ASSERT_TRUE(store_->Get(gt_key->ItemKey("nyu0001"), &truth).ok());
   int fitted = 0;
-  for (const auto &o : truth.objects()) {
-    if (o.ignored())
-      continue;
+  for (const auto& o : truth.objects()) {
+    if (o.ignored()) continue;
     ++fitted;
     EXPECT_TRUE(o.class_name() == "chair" || o.class_name() == "table" ||
                 o.class_name() == "sofa" || o.class_name() == "bed")
@@ -120,7 +112,7 @@ TEST_F(StagesTest, NyuFramesGetFittedCuboidsAndAPicture) {
     EXPECT_LT(o.cuboid().size().z(), 2.5);
     EXPECT_GE(o.fit_inliers(), 0.5);
   }
-  EXPECT_GE(fitted, 2); // the two chairs in the foreground
+  EXPECT_GE(fitted, 2);  // the two chairs in the foreground
 
   auto picture = RenderFrameView(context_, "nyu0001");
   ASSERT_TRUE(picture.ok()) << picture.status().ToString();
@@ -135,10 +127,8 @@ TEST_F(StagesTest, GtCuboidsNeedsAClassMapAndItsInputs) {
   Open();
   auto no_map = RunGtCuboidsStage(context_);
   EXPECT_TRUE(no_map.status().IsInvalidArgument());
-  EXPECT_NE(no_map.status().message().find("gt_cuboids.class_map"),
-            std::string::npos);
-  experiment_.mutable_gt_cuboids()->set_class_map(
-      kRepo + "/configs/classes/nyu13-to-21.pbtxt");
+  EXPECT_NE(no_map.status().message().find("gt_cuboids.class_map"), std::string::npos);
+  experiment_.mutable_gt_cuboids()->set_class_map(kRepo + "/configs/classes/nyu13-to-21.pbtxt");
   auto no_inputs = RunGtCuboidsStage(context_);
   EXPECT_EQ(no_inputs.status().code(), StatusCode::kFailedPrecondition);
   EXPECT_NE(no_inputs.status().message().find("has not run"), std::string::npos)
@@ -146,9 +136,8 @@ TEST_F(StagesTest, GtCuboidsNeedsAClassMapAndItsInputs) {
 }
 
 TEST(ClassMapFiles, EveryShippedMapLoadsAndNyu21CoversThe21Classes) {
-  for (const char *name : {"nyu21", "nyu13-to-21", "sunrgbd21"}) {
-    auto map =
-        ClassMapIndex::Load(kRepo + "/configs/classes/" + name + ".pbtxt");
+  for (const char* name : {"nyu21", "nyu13-to-21", "sunrgbd21"}) {
+    auto map = ClassMapIndex::Load(kRepo + "/configs/classes/" + name + ".pbtxt");
     ASSERT_TRUE(map.ok()) << name << ": " << map.status().ToString();
     EXPECT_EQ(map->num_classes(), 21);
   }
@@ -160,5 +149,5 @@ TEST(ClassMapFiles, EveryShippedMapLoadsAndNyu21CoversThe21Classes) {
   EXPECT_TRUE(nyu->IsLayout("floor"));
 }
 
-} // namespace
-} // namespace hs
+}  // namespace
+}  // namespace hs

@@ -1,5 +1,4 @@
-// Tests for lib/store/artifact_store: envelopes, and corruption caught on read
-// and by verify.
+// Tests for lib/store/artifact_store: envelopes, and corruption caught on read and by verify.
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -18,7 +17,7 @@ namespace {
 using holiscene::test::FixturePayload;
 using testing_util::TempDir;
 
-FixturePayload Payload(const std::string &item, const std::string &data) {
+FixturePayload Payload(const std::string& item, const std::string& data) {
   FixturePayload p;
   p.set_item(item);
   p.set_data(data);
@@ -30,20 +29,13 @@ TEST(ArtifactStoreTest, MessagesRoundTrip) {
   auto store = ArtifactStore::Open(dir.Sub("store"));
   ASSERT_TRUE(store.ok());
   std::string data(300 << 10, '\0');
-  for (size_t i = 0; i < data.size(); ++i)
-    data[i] = static_cast<char>(i * 31 + 7);
-  ASSERT_TRUE(
-      (*store)
-          ->Put("s/00000000000000000000000000000000/000001", Payload("a", data))
-          .ok());
+  for (size_t i = 0; i < data.size(); ++i) data[i] = static_cast<char>(i * 31 + 7);
+  ASSERT_TRUE((*store)->Put("s/00000000000000000000000000000000/000001", Payload("a", data)).ok());
   FixturePayload back;
-  ASSERT_TRUE(
-      (*store)->Get("s/00000000000000000000000000000000/000001", &back).ok());
+  ASSERT_TRUE((*store)->Get("s/00000000000000000000000000000000/000001", &back).ok());
   EXPECT_EQ(back.item(), "a");
   EXPECT_EQ(back.data(), data);
-  EXPECT_TRUE((*store)
-                  ->Get("s/00000000000000000000000000000000/000002", &back)
-                  .IsNotFound());
+  EXPECT_TRUE((*store)->Get("s/00000000000000000000000000000000/000002", &back).IsNotFound());
   EXPECT_TRUE(*(*store)->Contains("s/00000000000000000000000000000000/000001"));
 }
 
@@ -58,13 +50,11 @@ TEST(ArtifactStoreTest, BadEnvelopesAreCorruptionNamingTheKey) {
   flipped[flipped.size() - 100] ^= 0x01;
   Status s = DecodeEnvelope(flipped, "stage/x/000001", &out);
   EXPECT_TRUE(s.IsCorruption());
-  EXPECT_NE(s.message().find("'stage/x/000001'"), std::string::npos)
-      << s.message();
+  EXPECT_NE(s.message().find("'stage/x/000001'"), std::string::npos) << s.message();
   EXPECT_NE(s.message().find("checksum"), std::string::npos) << s.message();
 
   // Truncated: not even an envelope, or a payload shorter than recorded.
-  s = DecodeEnvelope(std::string_view(*bytes).substr(0, bytes->size() - 10),
-                     "k2", &out);
+  s = DecodeEnvelope(std::string_view(*bytes).substr(0, bytes->size() - 10), "k2", &out);
   EXPECT_TRUE(s.IsCorruption()) << s.ToString();
   EXPECT_NE(s.message().find("'k2'"), std::string::npos);
 
@@ -72,9 +62,7 @@ TEST(ArtifactStoreTest, BadEnvelopesAreCorruptionNamingTheKey) {
   holiscene::Manifest manifest;
   s = DecodeEnvelope(*bytes, "k3", &manifest);
   EXPECT_TRUE(s.IsCorruption());
-  EXPECT_NE(s.message().find("holiscene.test.FixturePayload"),
-            std::string::npos)
-      << s.message();
+  EXPECT_NE(s.message().find("holiscene.test.FixturePayload"), std::string::npos) << s.message();
 
   // A payload length that disagrees with the payload.
   holiscene::Envelope env;
@@ -88,28 +76,22 @@ TEST(ArtifactStoreTest, BadEnvelopesAreCorruptionNamingTheKey) {
   EXPECT_TRUE(DecodeEnvelope("\xff\xff\xff", "k5", &out).IsCorruption());
 }
 
-// A byte flipped inside data.mdb is reported by a read and by verify, and
-// nothing else breaks.
+// A byte flipped inside data.mdb is reported by a read and by verify, and nothing else breaks.
 TEST(ArtifactStoreTest, ByteFlippedOnDiskIsReportedByReadAndVerify) {
   TempDir dir;
   const std::string path = dir.Sub("store");
-  const std::string canary(
-      8192, 'Z'); // an overflow page's worth: contiguous in the file
+  const std::string canary(8192, 'Z');  // an overflow page's worth: contiguous in the file
   const std::string bad_key = "fx/0123456789abcdef0123456789abcdef/000002";
   {
     auto store = ArtifactStore::Open(path);
     ASSERT_TRUE(store.ok());
-    ASSERT_TRUE((*store)
-                    ->Put("fx/0123456789abcdef0123456789abcdef/000001",
-                          Payload("1", std::string(8192, 'A')))
-                    .ok());
+    ASSERT_TRUE((*store)->Put("fx/0123456789abcdef0123456789abcdef/000001",
+                              Payload("1", std::string(8192, 'A'))).ok());
     ASSERT_TRUE((*store)->Put(bad_key, Payload("2", canary)).ok());
   }
   {
-    std::fstream f(path + "/data.mdb",
-                   std::ios::in | std::ios::out | std::ios::binary);
-    std::string file((std::istreambuf_iterator<char>(f)),
-                     std::istreambuf_iterator<char>());
+    std::fstream f(path + "/data.mdb", std::ios::in | std::ios::out | std::ios::binary);
+    std::string file((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
     const size_t at = file.find(canary);
     ASSERT_NE(at, std::string::npos);
     f.seekp(static_cast<std::streamoff>(at + 4000));
@@ -121,8 +103,7 @@ TEST(ArtifactStoreTest, ByteFlippedOnDiskIsReportedByReadAndVerify) {
   const Status s = (*store)->Get(bad_key, &out);
   EXPECT_TRUE(s.IsCorruption()) << s.ToString();
   EXPECT_NE(s.message().find(bad_key), std::string::npos) << s.message();
-  EXPECT_TRUE(
-      (*store)->Get("fx/0123456789abcdef0123456789abcdef/000001", &out).ok());
+  EXPECT_TRUE((*store)->Get("fx/0123456789abcdef0123456789abcdef/000001", &out).ok());
 
   auto report = VerifyStore(**store);
   ASSERT_TRUE(report.ok());
@@ -131,11 +112,10 @@ TEST(ArtifactStoreTest, ByteFlippedOnDiskIsReportedByReadAndVerify) {
   EXPECT_NE(report->bad[0].find(bad_key), std::string::npos);
   store->reset();
 
-  const auto result =
-      testing_util::RunProcess({HS_CACHE_BIN, "--cache", path, "verify"});
+  const auto result = testing_util::RunProcess({HS_CACHE_BIN, "--cache", path, "verify"});
   EXPECT_EQ(result.exit_code, 1) << result.out << result.err;
   EXPECT_NE(result.out.find(bad_key), std::string::npos) << result.out;
 }
 
-} // namespace
-} // namespace hs
+}  // namespace
+}  // namespace hs

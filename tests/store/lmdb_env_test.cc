@@ -1,5 +1,4 @@
-// Tests for lib/store/lmdb_env: round trips, prefix scans, map size, one open
-// per process.
+// Tests for lib/store/lmdb_env: round trips, prefix scans, map size, one open per process.
 #include <string>
 #include <vector>
 
@@ -24,7 +23,7 @@ TEST(LmdbEnvTest, PutGetDeleteCommitAndAbort) {
     ASSERT_TRUE((*txn)->Put("a/2", std::string(100000, 'x')).ok());
     ASSERT_TRUE((*txn)->Commit().ok());
   }
-  { // Destroyed without Commit: aborted.
+  {  // Destroyed without Commit: aborted.
     auto txn = (*env)->BeginWrite();
     ASSERT_TRUE((*txn)->Put("a/3", "three").ok());
   }
@@ -61,37 +60,35 @@ TEST(LmdbEnvTest, PrefixScanVisitsExactlyThePrefixInOrder) {
   auto env = Environment::Open(dir.Sub("store"), {});
   ASSERT_TRUE(env.ok());
   auto txn = (*env)->BeginWrite();
-  for (const char *k : {"b/1", "a/2", "ab/1", "a/1", "a", "a/10", "c"})
+  for (const char* k : {"b/1", "a/2", "ab/1", "a/1", "a", "a/10", "c"})
     ASSERT_TRUE((*txn)->Put(k, k).ok());
   ASSERT_TRUE((*txn)->Commit().ok());
   auto read = (*env)->BeginRead();
   std::vector<std::string> seen;
-  ASSERT_TRUE(
-      ScanPrefix(**read, "a/", [&](std::string_view k, std::string_view v) {
-        EXPECT_EQ(k, v);
-        seen.emplace_back(k);
-        return true;
-      }).ok());
+  ASSERT_TRUE(ScanPrefix(**read, "a/", [&](std::string_view k, std::string_view v) {
+                EXPECT_EQ(k, v);
+                seen.emplace_back(k);
+                return true;
+              }).ok());
   EXPECT_EQ(seen, (std::vector<std::string>{"a/1", "a/10", "a/2"}));
   seen.clear();
   ASSERT_TRUE(ScanPrefix(**read, "", [&](std::string_view k, std::string_view) {
                 seen.emplace_back(k);
-                return seen.size() < 3; // stops early
+                return seen.size() < 3;  // stops early
               }).ok());
   EXPECT_EQ(seen, (std::vector<std::string>{"a", "a/1", "a/10"}));
   seen.clear();
-  ASSERT_TRUE(
-      ScanPrefix(**read, "zz", [&](std::string_view k, std::string_view) {
-        seen.emplace_back(k);
-        return true;
-      }).ok());
+  ASSERT_TRUE(ScanPrefix(**read, "zz", [&](std::string_view k, std::string_view) {
+                seen.emplace_back(k);
+                return true;
+              }).ok());
   EXPECT_TRUE(seen.empty());
 }
 
 TEST(LmdbEnvTest, MapSizeIsRespected) {
   TempDir dir;
   EnvironmentOptions options;
-  options.map_size = 1 << 20; // 1 MiB
+  options.map_size = 1 << 20;  // 1 MiB
   auto env = Environment::Open(dir.Sub("store"), options);
   ASSERT_TRUE(env.ok());
   auto stats = (*env)->Stats();
@@ -105,16 +102,13 @@ TEST(LmdbEnvTest, MapSizeIsRespected) {
     auto txn = (*env)->BeginWrite();
     ASSERT_TRUE(txn.ok());
     last = (*txn)->Put("k/" + std::to_string(i), value);
-    if (!last.ok())
-      break;
+    if (!last.ok()) break;
     last = (*txn)->Commit();
-    if (!last.ok())
-      break;
+    if (!last.ok()) break;
     ++committed;
   }
   EXPECT_EQ(last.code(), StatusCode::kFailedPrecondition) << last.ToString();
-  EXPECT_NE(last.message().find("map size"), std::string::npos)
-      << last.message();
+  EXPECT_NE(last.message().find("map size"), std::string::npos) << last.message();
   EXPECT_GT(committed, 5);
   EXPECT_LT(committed, 16);
   // What was committed before the map filled is intact.
@@ -144,5 +138,5 @@ TEST(LmdbEnvTest, MissingStoreWithoutCreateIsNotFound) {
   EXPECT_NE(env.status().message().find("nothing"), std::string::npos);
 }
 
-} // namespace
-} // namespace hs
+}  // namespace
+}  // namespace hs

@@ -11,7 +11,7 @@ namespace {
 
 using holiscene::test::FixtureStageConfig;
 
-FixtureStageConfig Parse(const std::string &text) {
+FixtureStageConfig Parse(const std::string& text) {
   FixtureStageConfig c;
   const Status s = ParseTextProto(text, "test", &c);
   EXPECT_TRUE(s.ok()) << s.ToString();
@@ -19,11 +19,9 @@ FixtureStageConfig Parse(const std::string &text) {
 }
 
 TEST(StageKeyTest, StableUnderFieldOrderAndThreads) {
-  const auto a =
-      Parse("seed: 5\nscale: 0.25\nsub { a: 9 label: \"z\" }\nthreads: 1\n");
-  const auto b =
-      Parse("threads: 16\nsub { label: \"z\" a: 9 out_path: \"/elsewhere\" }\n"
-            "scale: 0.25\nseed: 5\ndelay_ms: 30\n");
+  const auto a = Parse("seed: 5\nscale: 0.25\nsub { a: 9 label: \"z\" }\nthreads: 1\n");
+  const auto b = Parse("threads: 16\nsub { label: \"z\" a: 9 out_path: \"/elsewhere\" }\n"
+                       "scale: 0.25\nseed: 5\ndelay_ms: 30\n");
   EXPECT_EQ(ComputeStageKey("fx", 1, a, {}), ComputeStageKey("fx", 1, b, {}));
 }
 
@@ -44,9 +42,8 @@ TEST(StageKeyTest, MovesWithResultsFieldsVersionNameAndInputs) {
   EXPECT_EQ(with1, ComputeStageKey("fx", 1, base, {in1}));
 }
 
-// The key of a fixed config is part of the store's contract: existing caches
-// must stay valid across builds. If this changes on purpose, say so (it
-// invalidates every store).
+// The key of a fixed config is part of the store's contract: existing caches must stay valid
+// across builds. If this changes on purpose, say so (it invalidates every store).
 TEST(StageKeyTest, KeyDerivationIsPinned) {
   std::string text;
   const StageKey k = ComputeStageKey("fx", 1, FixtureStageConfig(), {}, &text);
@@ -80,5 +77,5 @@ TEST(StageKeyTest, ParsesKeysAndValidatesNames) {
   EXPECT_FALSE(ValidateItemName("").ok());
 }
 
-} // namespace
-} // namespace hs
+}  // namespace
+}  // namespace hs

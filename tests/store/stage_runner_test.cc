@@ -1,5 +1,5 @@
-// Tests for lib/store/stage_runner, in process: completion, cache hits,
-// thread-count invariance, errors and resumption.
+// Tests for lib/store/stage_runner, in process: completion, cache hits, thread-count
+// invariance, errors and resumption.
 #include <atomic>
 #include <map>
 
@@ -20,39 +20,32 @@ using testing_util::TempDir;
 
 std::vector<std::string> Items(int n) {
   std::vector<std::string> ids;
-  for (int i = 1; i <= n; ++i)
-    ids.push_back(fmt::format("{:06}", i));
+  for (int i = 1; i <= n; ++i) ids.push_back(fmt::format("{:06}", i));
   return ids;
 }
 
-ComputeFn Fixture(const FixtureStageConfig &config, std::atomic<int> *calls,
+ComputeFn Fixture(const FixtureStageConfig& config, std::atomic<int>* calls,
                   std::string fail_on = "") {
-  return [&config, calls, fail_on](const std::string &item)
+  return [&config, calls, fail_on](const std::string& item)
              -> StatusOr<std::unique_ptr<google::protobuf::Message>> {
     calls->fetch_add(1);
-    if (item == fail_on)
-      return Status::InvalidArgument("field 'depth': negative");
+    if (item == fail_on) return Status::InvalidArgument("field 'depth': negative");
     auto out = std::make_unique<FixturePayload>();
     out->set_item(item);
     Rng rng = FrameRng(config.seed(), "fx", item);
     out->mutable_data()->resize(config.payload_bytes());
-    for (char &c : *out->mutable_data())
-      c = static_cast<char>(rng.NextU64());
+    for (char& c : *out->mutable_data()) c = static_cast<char>(rng.NextU64());
     return std::unique_ptr<google::protobuf::Message>(std::move(out));
   };
 }
 
-std::map<std::string, std::string> Dump(ArtifactStore &store,
-                                        const StageKey &key) {
+std::map<std::string, std::string> Dump(ArtifactStore& store, const StageKey& key) {
   std::map<std::string, std::string> out;
   auto txn = store.env().BeginRead();
-  EXPECT_TRUE(ScanPrefix(**txn, key.Prefix(),
-                         [&](std::string_view k, std::string_view v) {
-                           if (k.substr(key.Prefix().size()) != kManifestItem)
-                             out.emplace(k, v);
-                           return true;
-                         })
-                  .ok());
+  EXPECT_TRUE(ScanPrefix(**txn, key.Prefix(), [&](std::string_view k, std::string_view v) {
+                if (k.substr(key.Prefix().size()) != kManifestItem) out.emplace(k, v);
+                return true;
+              }).ok());
   return out;
 }
 
@@ -73,9 +66,8 @@ TEST(StageRunnerTest, CompletesThenIsACacheHit) {
   const StageDefinition def{"fx", 1, &config, {}};
   FixturePayload summary_value;
   summary_value.set_item("all");
-  auto first =
-      RunPerFrameStage(**store, def, Items(37), Fixture(config, &calls),
-                       Quiet(2, 5), {{"@summary", &summary_value}});
+  auto first = RunPerFrameStage(**store, def, Items(37), Fixture(config, &calls), Quiet(2, 5),
+                                {{"@summary", &summary_value}});
   ASSERT_TRUE(first.ok()) << first.status().ToString();
   EXPECT_FALSE(first->cache_hit);
   EXPECT_EQ(first->computed, 37);
@@ -87,20 +79,16 @@ TEST(StageRunnerTest, CompletesThenIsACacheHit) {
   EXPECT_EQ(manifest->items_expected(), 37);
   EXPECT_EQ(manifest->stage(), "fx");
   EXPECT_EQ(manifest->key_hex(), first->key.hex());
-  EXPECT_NE(manifest->config_text().find("payload_bytes: 1000"),
-            std::string::npos);
+  EXPECT_NE(manifest->config_text().find("payload_bytes: 1000"), std::string::npos);
   EXPECT_EQ(manifest->runs(), 1);
   EXPECT_TRUE(RequireComplete(**store, first->key).ok());
-  // The stage-level item is written with the last frame and is not counted as a
-  // frame.
+  // The stage-level item is written with the last frame and is not counted as a frame.
   FixturePayload stored_summary;
-  ASSERT_TRUE(
-      (*store)->Get(first->key.ItemKey("@summary"), &stored_summary).ok());
+  ASSERT_TRUE((*store)->Get(first->key.ItemKey("@summary"), &stored_summary).ok());
   EXPECT_EQ(stored_summary.item(), "all");
   EXPECT_EQ(Dump(**store, first->key).size(), 38u);
 
-  auto second = RunPerFrameStage(**store, def, Items(37),
-                                 Fixture(config, &calls), Quiet(2, 5));
+  auto second = RunPerFrameStage(**store, def, Items(37), Fixture(config, &calls), Quiet(2, 5));
   ASSERT_TRUE(second.ok());
   EXPECT_TRUE(second->cache_hit);
   EXPECT_EQ(second->computed, 0);
@@ -115,12 +103,11 @@ TEST(StageRunnerTest, ResultsDoNotDependOnThreadsOrBatches) {
   std::map<std::string, std::string> reference;
   StageKey reference_key;
   for (auto [threads, batch] : {std::pair{1, 1}, {2, 7}, {5, 64}}) {
-    auto store =
-        ArtifactStore::Open(dir.Sub(fmt::format("s{}_{}", threads, batch)));
+    auto store = ArtifactStore::Open(dir.Sub(fmt::format("s{}_{}", threads, batch)));
     ASSERT_TRUE(store.ok());
-    config.set_threads(threads); // not in the key
-    auto r = RunPerFrameStage(**store, {"fx", 1, &config, {}}, Items(50),
-                              Fixture(config, &calls), Quiet(threads, batch));
+    config.set_threads(threads);  // not in the key
+    auto r = RunPerFrameStage(**store, {"fx", 1, &config, {}}, Items(50), Fixture(config, &calls),
+                              Quiet(threads, batch));
     ASSERT_TRUE(r.ok()) << r.status().ToString();
     const auto dump = Dump(**store, r->key);
     if (reference.empty()) {
@@ -134,8 +121,7 @@ TEST(StageRunnerTest, ResultsDoNotDependOnThreadsOrBatches) {
   EXPECT_EQ(reference.size(), 50u);
 }
 
-TEST(StageRunnerTest,
-     AnErrorNamesTheItemKeepsFinishedWorkAndAResumeDoesTheRest) {
+TEST(StageRunnerTest, AnErrorNamesTheItemKeepsFinishedWorkAndAResumeDoesTheRest) {
   TempDir dir;
   auto store = ArtifactStore::Open(dir.Sub("store"));
   ASSERT_TRUE(store.ok());
@@ -143,9 +129,8 @@ TEST(StageRunnerTest,
   std::atomic<int> calls{0};
   const StageDefinition def{"fx", 1, &config, {}};
   FixturePayload summary_value;
-  auto failed = RunPerFrameStage(**store, def, Items(40),
-                                 Fixture(config, &calls, "000031"), Quiet(1, 4),
-                                 {{"@summary", &summary_value}});
+  auto failed = RunPerFrameStage(**store, def, Items(40), Fixture(config, &calls, "000031"),
+                                 Quiet(1, 4), {{"@summary", &summary_value}});
   ASSERT_FALSE(failed.ok());
   EXPECT_NE(failed.status().message().find("000031"), std::string::npos)
       << failed.status().message();
@@ -155,16 +140,13 @@ TEST(StageRunnerTest,
   ASSERT_TRUE(manifest.ok());
   EXPECT_FALSE(manifest->complete());
   const size_t kept = Dump(**store, key).size();
-  EXPECT_EQ(kept,
-            30u); // one thread: items 1..30 were computed before 31 failed
+  EXPECT_EQ(kept, 30u);  // one thread: items 1..30 were computed before 31 failed
   FixturePayload absent;
   EXPECT_TRUE((*store)->Get(key.ItemKey("@summary"), &absent).IsNotFound());
-  EXPECT_EQ(RequireComplete(**store, key).code(),
-            StatusCode::kFailedPrecondition);
+  EXPECT_EQ(RequireComplete(**store, key).code(), StatusCode::kFailedPrecondition);
 
   calls = 0;
-  auto resumed = RunPerFrameStage(**store, def, Items(40),
-                                  Fixture(config, &calls), Quiet(2, 4));
+  auto resumed = RunPerFrameStage(**store, def, Items(40), Fixture(config, &calls), Quiet(2, 4));
   ASSERT_TRUE(resumed.ok()) << resumed.status().ToString();
   EXPECT_EQ(resumed->skipped, 30);
   EXPECT_EQ(resumed->computed, 10);
@@ -175,9 +157,7 @@ TEST(StageRunnerTest,
 
   // Equal to an uninterrupted run.
   auto clean = ArtifactStore::Open(dir.Sub("clean"));
-  ASSERT_TRUE(RunPerFrameStage(**clean, def, Items(40), Fixture(config, &calls),
-                               Quiet(2, 4))
-                  .ok());
+  ASSERT_TRUE(RunPerFrameStage(**clean, def, Items(40), Fixture(config, &calls), Quiet(2, 4)).ok());
   EXPECT_EQ(Dump(**store, key), Dump(**clean, key));
 }
 
@@ -202,11 +182,11 @@ TEST(StageRunnerTest, EmptyItemListCompletesAtOnce) {
   auto store = ArtifactStore::Open(dir.Sub("store"));
   FixtureStageConfig config;
   std::atomic<int> calls{0};
-  auto r = RunPerFrameStage(**store, {"fx", 1, &config, {}}, {},
-                            Fixture(config, &calls), Quiet(1, 1));
+  auto r = RunPerFrameStage(**store, {"fx", 1, &config, {}}, {}, Fixture(config, &calls),
+                            Quiet(1, 1));
   ASSERT_TRUE(r.ok());
   EXPECT_TRUE(RequireComplete(**store, r->key).ok());
 }
 
-} // namespace
-} // namespace hs
+}  // namespace
+}  // namespace hs

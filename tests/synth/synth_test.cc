@@ -1,7 +1,6 @@
-// Tests for lib/synth: configs, names, determinism, depth and label consistency
-// with the truth, non-interpenetration, the Kinect model's holes and noise,
-// scene-type frequencies, the accelerometer and the split. Frames are rendered
-// small (160 x 120) to keep this fast.
+// Tests for lib/synth: configs, names, determinism, depth and label consistency with the truth,
+// non-interpenetration, the Kinect model's holes and noise, scene-type frequencies, the
+// accelerometer and the split. Frames are rendered small (160 x 120) to keep this fast.
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -36,7 +35,7 @@ using Eigen::Matrix3d;
 using Eigen::Vector3d;
 using holiscene::SynthConfig;
 
-std::string ReadFile(const std::string &path) {
+std::string ReadFile(const std::string& path) {
   std::ifstream in(path);
   std::stringstream ss;
   ss << in.rdbuf();
@@ -44,14 +43,13 @@ std::string ReadFile(const std::string &path) {
 }
 
 std::string SharedDir() {
-  const char *env = std::getenv("HS_SHARED_DIR");
+  const char* env = std::getenv("HS_SHARED_DIR");
   return env ? env : HS_SHARED_DIR;
 }
 
-SynthConfig LoadConfig(const std::string &name) {
+SynthConfig LoadConfig(const std::string& name) {
   SynthConfig c;
-  const std::string path =
-      std::string(HS_SOURCE_DIR) + "/configs/synth/" + name;
+  const std::string path = std::string(HS_SOURCE_DIR) + "/configs/synth/" + name;
   const std::string text = ReadFile(path);
   EXPECT_FALSE(text.empty()) << path;
   EXPECT_TRUE(google::protobuf::TextFormat::ParseFromString(text, &c)) << path;
@@ -66,42 +64,33 @@ SynthConfig SmallConfig() {
   return c;
 }
 
-Matrix3d CameraRotation(const holiscene::SynthFrameTruth &t) {
+Matrix3d CameraRotation(const holiscene::SynthFrameTruth& t) {
   Matrix3d r;
-  for (int i = 0; i < 9; ++i)
-    r(i / 3, i % 3) = t.camera().room_from_camera().m(i);
+  for (int i = 0; i < 9; ++i) r(i / 3, i % 3) = t.camera().room_from_camera().m(i);
   return r;
 }
 
 // Back-projects pixel (x, y) at depth z into the room frame.
-Vector3d RoomPoint(const holiscene::SynthFrameTruth &t, int x, int y,
-                   double z) {
-  const auto &k = t.camera().intrinsics();
+Vector3d RoomPoint(const holiscene::SynthFrameTruth& t, int x, int y, double z) {
+  const auto& k = t.camera().intrinsics();
   const Vector3d pc(z * (x - k.cx()) / k.fx(), z * (y - k.cy()) / k.fy(), z);
-  const auto &p = t.camera().position();
+  const auto& p = t.camera().position();
   return CameraRotation(t) * pc + Vector3d(p.x(), p.y(), p.z());
 }
 
-bool InsideCuboid(const holiscene::Cuboid &c, const Vector3d &p,
-                  double margin) {
-  const Vector3d d =
-      p - Vector3d(c.centre().x(), c.centre().y(), c.centre().z());
+bool InsideCuboid(const holiscene::Cuboid& c, const Vector3d& p, double margin) {
+  const Vector3d d = p - Vector3d(c.centre().x(), c.centre().y(), c.centre().z());
   const double cs = std::cos(c.yaw()), sn = std::sin(c.yaw());
   const double lx = cs * d.x() + sn * d.y(), ly = -sn * d.x() + cs * d.y();
-  return std::abs(lx) <= c.size().x() / 2 + margin &&
-         std::abs(ly) <= c.size().y() / 2 + margin &&
+  return std::abs(lx) <= c.size().x() / 2 + margin && std::abs(ly) <= c.size().y() / 2 + margin &&
          std::abs(d.z()) <= c.size().z() / 2 + margin;
 }
 
-// Kinect depth noise bound at depth z for the default model: 4 sigma of the
-// disparity noise plus one quantisation step, in metres.
-double DepthTolerance(const SynthConfig &c, double z) {
+// Kinect depth noise bound at depth z for the default model: 4 sigma of the disparity noise
+// plus one quantisation step, in metres.
+double DepthTolerance(const SynthConfig& c, double z) {
   const double fb = c.kinect().focal_px() * c.kinect().baseline_m();
-  return z * z *
-             (4 * c.kinect().disparity_noise_px() +
-              c.kinect().disparity_step_px()) /
-             fb +
-         0.002;
+  return z * z * (4 * c.kinect().disparity_noise_px() + c.kinect().disparity_step_px()) / fb + 0.002;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -109,25 +98,20 @@ double DepthTolerance(const SynthConfig &c, double z) {
 TEST(SynthConfigTest, ShippedConfigsAreValidAndShareTheTable) {
   const SynthConfig demo = LoadConfig("demo.pbtxt");
   const SynthConfig nyu = LoadConfig("nyu-like.pbtxt");
-  EXPECT_TRUE(ValidateSynthConfig(demo).ok())
-      << ValidateSynthConfig(demo).ToString();
-  EXPECT_TRUE(ValidateSynthConfig(nyu).ok())
-      << ValidateSynthConfig(nyu).ToString();
+  EXPECT_TRUE(ValidateSynthConfig(demo).ok()) << ValidateSynthConfig(demo).ToString();
+  EXPECT_TRUE(ValidateSynthConfig(nyu).ok()) << ValidateSynthConfig(nyu).ToString();
   EXPECT_EQ(demo.frames(), 120);
   EXPECT_EQ(demo.train_frames(), 66);
   EXPECT_EQ(nyu.frames(), 1449);
   EXPECT_EQ(nyu.train_frames(), 795);
   ASSERT_EQ(demo.scene_types_size(), nyu.scene_types_size());
   for (int i = 0; i < demo.scene_types_size(); ++i)
-    EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals(
-        demo.scene_types(i), nyu.scene_types(i)))
+    EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals(demo.scene_types(i), nyu.scene_types(i)))
         << demo.scene_types(i).name();
   std::set<std::string> names;
-  for (const auto &t : demo.scene_types())
-    names.insert(t.name());
-  for (const char *required :
-       {"bedroom", "kitchen", "living_room", "bathroom", "dining_room",
-        "office", "home_office", "classroom", "bookstore"})
+  for (const auto& t : demo.scene_types()) names.insert(t.name());
+  for (const char* required : {"bedroom", "kitchen", "living_room", "bathroom", "dining_room",
+                               "office", "home_office", "classroom", "bookstore"})
     EXPECT_TRUE(names.count(required)) << required;
 }
 
@@ -139,9 +123,7 @@ TEST(SynthConfigTest, ValidationNamesTheField) {
   bad.mutable_scene_types(1)->mutable_objects(0)->set_name("couch");
   Status s = ValidateSynthConfig(bad);
   EXPECT_TRUE(s.IsInvalidArgument());
-  EXPECT_NE(s.message().find("scene_types[1].objects[0].name"),
-            std::string::npos)
-      << s.message();
+  EXPECT_NE(s.message().find("scene_types[1].objects[0].name"), std::string::npos) << s.message();
   EXPECT_NE(s.message().find("couch"), std::string::npos);
 
   bad = c;
@@ -154,11 +136,10 @@ TEST(SynthConfigTest, ValidationNamesTheField) {
   bad.set_room_width_min_m(6);
   bad.set_room_width_max_m(4);
   s = ValidateSynthConfig(bad);
-  EXPECT_NE(s.message().find("room_width_min_m"), std::string::npos)
-      << s.message();
+  EXPECT_NE(s.message().find("room_width_min_m"), std::string::npos) << s.message();
 
   bad = c;
-  bad.set_width(8); // below the schema's (min_value)
+  bad.set_width(8);  // below the schema's (min_value)
   s = ValidateSynthConfig(bad);
   EXPECT_TRUE(s.IsInvalidArgument());
   EXPECT_NE(s.message().find("'width'"), std::string::npos) << s.message();
@@ -166,8 +147,7 @@ TEST(SynthConfigTest, ValidationNamesTheField) {
   bad = c;
   bad.mutable_kinect()->set_disparity_noise_px(-1);
   s = ValidateSynthConfig(bad);
-  EXPECT_NE(s.message().find("kinect.disparity_noise_px"), std::string::npos)
-      << s.message();
+  EXPECT_NE(s.message().find("kinect.disparity_noise_px"), std::string::npos) << s.message();
 
   bad = c;
   bad.clear_scene_types();
@@ -178,23 +158,21 @@ TEST(SynthConfigTest, ValidationNamesTheField) {
 }
 
 TEST(SynthNamesTest, LabelNamesAreNyuRawNamesAndCoverTheClasses) {
-  const std::string path =
-      SharedDir() + "/data/real/nyuv2-meta/derived/classes894.csv";
+  const std::string path = SharedDir() + "/data/real/nyuv2-meta/derived/classes894.csv";
   std::ifstream in(path);
   ASSERT_TRUE(in.good()) << path;
   std::set<std::string> nyu;
   std::string line;
-  std::getline(in, line); // header
+  std::getline(in, line);  // header
   while (std::getline(in, line)) {
     const size_t a = line.find(','), b = line.find(',', a + 1);
     nyu.insert(line.substr(a + 1, b - a - 1));
   }
   ASSERT_GT(nyu.size(), 800u);
-  const auto &names = SynthLabelNames();
+  const auto& names = SynthLabelNames();
   std::set<std::string> unique(names.begin(), names.end());
   EXPECT_EQ(unique.size(), names.size());
-  for (const std::string &n : names)
-    EXPECT_TRUE(nyu.count(n)) << "'" << n << "' is not an NYU raw name";
+  for (const std::string& n : names) EXPECT_TRUE(nyu.count(n)) << "'" << n << "' is not an NYU raw name";
   EXPECT_EQ(names[0], "floor");
   EXPECT_EQ(names[1], "wall");
   EXPECT_EQ(names[2], "ceiling");
@@ -203,24 +181,19 @@ TEST(SynthNamesTest, LabelNamesAreNyuRawNamesAndCoverTheClasses) {
   for (size_t i = 0; i < names.size(); ++i) {
     const int c = SynthClassOfLabel(static_cast<int>(i) + 1);
     EXPECT_EQ(SynthLabelOf(names[i]), static_cast<int>(i) + 1);
-    if (c >= 0)
-      ++per_class[c];
+    if (c >= 0) ++per_class[c];
   }
-  for (int c = 0; c < 21; ++c)
-    EXPECT_GT(per_class[c], 0) << SynthClassNames()[c];
-  EXPECT_EQ(SynthClassNames()[SynthClassOfLabel(SynthLabelOf("night stand"))],
-            "chest");
-  EXPECT_EQ(SynthClassNames()[SynthClassOfLabel(SynthLabelOf("coffee table"))],
-            "table");
-  EXPECT_EQ(SynthClassNames()[SynthClassOfLabel(SynthLabelOf("bookshelf"))],
-            "shelf");
+  for (int c = 0; c < 21; ++c) EXPECT_GT(per_class[c], 0) << SynthClassNames()[c];
+  EXPECT_EQ(SynthClassNames()[SynthClassOfLabel(SynthLabelOf("night stand"))], "chest");
+  EXPECT_EQ(SynthClassNames()[SynthClassOfLabel(SynthLabelOf("coffee table"))], "table");
+  EXPECT_EQ(SynthClassNames()[SynthClassOfLabel(SynthLabelOf("bookshelf"))], "shelf");
   EXPECT_EQ(SynthClassOfLabel(SynthLabelOf("pillow")), -1);
   EXPECT_EQ(SynthLabelOf("couch"), 0);
 }
 
 // ---------------------------------------------------------------------------------------------
 
-void ExpectSameFrame(const SynthFrameData &a, const SynthFrameData &b) {
+void ExpectSameFrame(const SynthFrameData& a, const SynthFrameData& b) {
   EXPECT_EQ(a.width, b.width);
   EXPECT_TRUE(a.rgb == b.rgb);
   EXPECT_TRUE(a.depth == b.depth);
@@ -240,8 +213,7 @@ TEST(SynthGeneratorTest, FramesAreDeterministicInAnyOrderAndThread) {
     ASSERT_TRUE(f.ok()) << f.status().ToString();
     forward.push_back(std::move(*f));
   }
-  // Backwards on another thread, into buffers that held a different frame each
-  // time.
+  // Backwards on another thread, into buffers that held a different frame each time.
   std::vector<SynthFrameData> backward(6);
   std::thread t([&] {
     SynthFrameData reused;
@@ -279,27 +251,25 @@ TEST(SynthGeneratorTest, BuffersAndTruthAreWellFormed) {
     ASSERT_EQ(f->raw_depth.size(), n);
     ASSERT_EQ(f->labels.size(), n);
     ASSERT_EQ(f->instances.size(), n);
-    // Filled depth: no holes anywhere, and the raw value wherever the sensor
-    // had one.
+    // Filled depth: no holes anywhere, and the raw value wherever the sensor had one.
     for (size_t k = 0; k < n; ++k) {
-      ASSERT_TRUE(std::isfinite(f->depth[k]) && f->depth[k] > 0)
-          << "hole at pixel " << k;
+      ASSERT_TRUE(std::isfinite(f->depth[k]) && f->depth[k] > 0) << "hole at pixel " << k;
       if (f->raw_depth[k] > 0) {
         ASSERT_EQ(f->depth[k], f->raw_depth[k]);
       }
     }
-    const auto &t = f->truth;
+    const auto& t = f->truth;
     EXPECT_EQ(t.frame_index(), i);
     EXPECT_EQ(t.frame_id(), SynthFrameId(i));
     EXPECT_EQ(t.walls_size(), 4);
     EXPECT_EQ(t.floor_height(), 0.0);
-    const auto &k = t.camera().intrinsics();
+    const auto& k = t.camera().intrinsics();
     EXPECT_NEAR(k.fx(), 518.8579 / 4, 1e-9);
     EXPECT_NEAR(k.cx(), (324.5824 + 0.5) / 4 - 0.5, 1e-9);
     const Matrix3d r = CameraRotation(t);
     EXPECT_LT((r * r.transpose() - Matrix3d::Identity()).norm(), 1e-9);
     EXPECT_NEAR(r.determinant(), 1.0, 1e-9);
-    const auto &p = t.camera().position();
+    const auto& p = t.camera().position();
     EXPECT_GT(p.x(), 0);
     EXPECT_LT(p.x(), t.room_width());
     EXPECT_GT(p.y(), 0);
@@ -309,9 +279,8 @@ TEST(SynthGeneratorTest, BuffersAndTruthAreWellFormed) {
     EXPECT_GE(t.camera().pitch_deg(), c.camera_pitch_min_deg() - 1e-9);
     EXPECT_LE(t.camera().pitch_deg(), c.camera_pitch_max_deg() + 1e-9);
     EXPECT_LE(std::abs(t.camera().roll_deg()), c.camera_roll_max_deg() + 1e-9);
-    for (const auto &o : t.objects()) {
-      EXPECT_NE(std::find(SynthClassNames().begin(), SynthClassNames().end(),
-                          o.class_name()),
+    for (const auto& o : t.objects()) {
+      EXPECT_NE(std::find(SynthClassNames().begin(), SynthClassNames().end(), o.class_name()),
                 SynthClassNames().end());
       EXPECT_EQ(SynthLabelNames()[o.label() - 1], o.raw_name());
       EXPECT_GT(o.pixel_count(), 0);
@@ -327,7 +296,7 @@ TEST(SynthGeneratorTest, DepthAgreesWithTheCameraAndTheRoom) {
   for (int i = 1; i <= 10; ++i) {
     auto f = GenerateFrame(c, i);
     ASSERT_TRUE(f.ok());
-    const auto &t = f->truth;
+    const auto& t = f->truth;
     for (int y = 0; y < f->height; ++y)
       for (int x = 0; x < f->width; ++x) {
         const size_t k = static_cast<size_t>(y) * f->width + x;
@@ -336,26 +305,20 @@ TEST(SynthGeneratorTest, DepthAgreesWithTheCameraAndTheRoom) {
           EXPECT_NEAR(RoomPoint(t, x, y, f->true_depth[k]).z(), 0.0, 1e-3);
           if (f->raw_depth[k] > 0) {
             ++raw_checked;
-            // Noise is along the ray; bound the height error by the depth
-            // error's vertical share.
+            // Noise is along the ray; bound the height error by the depth error's vertical share.
             const double dz = std::abs(RoomPoint(t, x, y, f->raw_depth[k]).z());
             raw_within += dz <= DepthTolerance(c, f->true_depth[k]);
           }
         } else if (f->labels[k] == wall) {
           const Vector3d p = RoomPoint(t, x, y, f->true_depth[k]);
           double best = 1e9;
-          for (const auto &w : t.walls())
-            best =
-                std::min(best, std::abs(w.normal().x() * p.x() +
-                                        w.normal().y() * p.y() - w.offset()));
-          EXPECT_LT(best, 0.02)
-              << "wall pixel off every wall plane"; // baseboards stand 1.2 cm
-                                                    // out
+          for (const auto& w : t.walls())
+            best = std::min(best, std::abs(w.normal().x() * p.x() + w.normal().y() * p.y() - w.offset()));
+          EXPECT_LT(best, 0.02) << "wall pixel off every wall plane";  // baseboards stand 1.2 cm out
         }
         // Raw depth, where valid, is the true depth plus bounded Kinect noise.
         if (f->raw_depth[k] > 0) {
-          EXPECT_LE(std::abs(f->raw_depth[k] - f->true_depth[k]),
-                    DepthTolerance(c, f->true_depth[k]) * 1.5);
+          EXPECT_LE(std::abs(f->raw_depth[k] - f->true_depth[k]), DepthTolerance(c, f->true_depth[k]) * 1.5);
         }
       }
   }
@@ -370,13 +333,11 @@ TEST(SynthGeneratorTest, LabelsAndInstancesMatchTheTruth) {
   for (int i = 1; i <= 16; ++i) {
     auto f = GenerateFrame(c, i);
     ASSERT_TRUE(f.ok());
-    const auto &t = f->truth;
+    const auto& t = f->truth;
     std::map<std::pair<int, int>, int> truth_index;
     for (int o = 0; o < t.objects_size(); ++o) {
-      const auto key =
-          std::make_pair(t.objects(o).label(), t.objects(o).instance());
-      EXPECT_TRUE(truth_index.emplace(key, o).second)
-          << "duplicate (label, instance)";
+      const auto key = std::make_pair(t.objects(o).label(), t.objects(o).instance());
+      EXPECT_TRUE(truth_index.emplace(key, o).second) << "duplicate (label, instance)";
     }
     std::vector<int> pixels(t.objects_size(), 0), inside(t.objects_size(), 0);
     for (int y = 0; y < f->height; ++y)
@@ -384,19 +345,15 @@ TEST(SynthGeneratorTest, LabelsAndInstancesMatchTheTruth) {
         const size_t k = static_cast<size_t>(y) * f->width + x;
         const int label = f->labels[k], inst = f->instances[k];
         EXPECT_EQ(label == 0, inst == 0);
-        if (SynthClassOfLabel(label) < 0)
-          continue;
+        if (SynthClassOfLabel(label) < 0) continue;
         auto it = truth_index.find({label, inst});
-        ASSERT_NE(it, truth_index.end())
-            << "class pixel without a truth object";
+        ASSERT_NE(it, truth_index.end()) << "class pixel without a truth object";
         ++pixels[it->second];
-        inside[it->second] +=
-            InsideCuboid(t.objects(it->second).cuboid(),
-                         RoomPoint(t, x, y, f->true_depth[k]), 1e-3);
+        inside[it->second] += InsideCuboid(t.objects(it->second).cuboid(),
+                                           RoomPoint(t, x, y, f->true_depth[k]), 1e-3);
       }
     for (int o = 0; o < t.objects_size(); ++o) {
-      EXPECT_EQ(pixels[o], t.objects(o).pixel_count())
-          << t.objects(o).raw_name();
+      EXPECT_EQ(pixels[o], t.objects(o).pixel_count()) << t.objects(o).raw_name();
       // Every pixel of an object is a point of its true cuboid.
       EXPECT_EQ(inside[o], pixels[o]) << t.objects(o).raw_name();
       ++objects;
@@ -407,14 +364,10 @@ TEST(SynthGeneratorTest, LabelsAndInstancesMatchTheTruth) {
 
 TEST(SynthSceneTest, CuboidOverlapVolumeIsExact) {
   const Vector3d one(1, 1, 1);
-  EXPECT_NEAR(CuboidOverlapVolume({0, 0, 0}, one, 0, {0.5, 0, 0}, one, 0), 0.5,
-              1e-12);
-  EXPECT_NEAR(CuboidOverlapVolume({0, 0, 0}, one, 0, {0, 0, 0}, one, M_PI / 4),
-              2 * (std::sqrt(2.0) - 1), 1e-9);
-  EXPECT_NEAR(CuboidOverlapVolume({0, 0, 0}, one, 0.3, {0, 0, 0.75}, one, 0.3),
-              0.25, 1e-9);
-  EXPECT_EQ(CuboidOverlapVolume({0, 0, 0}, one, 0, {1, 0, 0}, one, 0),
-            0.0); // touching
+  EXPECT_NEAR(CuboidOverlapVolume({0, 0, 0}, one, 0, {0.5, 0, 0}, one, 0), 0.5, 1e-12);
+  EXPECT_NEAR(CuboidOverlapVolume({0, 0, 0}, one, 0, {0, 0, 0}, one, M_PI / 4), 2 * (std::sqrt(2.0) - 1), 1e-9);
+  EXPECT_NEAR(CuboidOverlapVolume({0, 0, 0}, one, 0.3, {0, 0, 0.75}, one, 0.3), 0.25, 1e-9);
+  EXPECT_EQ(CuboidOverlapVolume({0, 0, 0}, one, 0, {1, 0, 0}, one, 0), 0.0);  // touching
   EXPECT_EQ(CuboidOverlapVolume({0, 0, 0}, one, 0, {3, 0, 0}, one, 1.0), 0.0);
 }
 
@@ -424,18 +377,14 @@ TEST(SynthSceneTest, ObjectsDoNotInterpenetrateAndStayInTheRoom) {
   for (int i = 1; i <= 150; ++i) {
     auto s = BuildScene(c, i);
     ASSERT_TRUE(s.ok()) << s.status().ToString();
-    std::vector<const SynthObject *> solid;
-    for (const SynthObject &o : s->objects) {
+    std::vector<const SynthObject*> solid;
+    for (const SynthObject& o : s->objects) {
       // Class objects and the wall openings they must keep clear of.
-      if (o.class_index >= 0 || o.raw_name == "door" || o.raw_name == "window")
-        solid.push_back(&o);
-      if (o.class_index < 0)
-        continue;
+      if (o.class_index >= 0 || o.raw_name == "door" || o.raw_name == "window") solid.push_back(&o);
+      if (o.class_index < 0) continue;
       ++class_objects;
-      const double cs = std::abs(std::cos(o.yaw)),
-                   sn = std::abs(std::sin(o.yaw));
-      const double ex = cs * o.size.x() / 2 + sn * o.size.y() / 2,
-                   ey = sn * o.size.x() / 2 + cs * o.size.y() / 2;
+      const double cs = std::abs(std::cos(o.yaw)), sn = std::abs(std::sin(o.yaw));
+      const double ex = cs * o.size.x() / 2 + sn * o.size.y() / 2, ey = sn * o.size.x() / 2 + cs * o.size.y() / 2;
       EXPECT_GE(o.centre.x() - ex, -1e-6) << o.raw_name;
       EXPECT_LE(o.centre.x() + ex, s->width + 1e-6) << o.raw_name;
       EXPECT_GE(o.centre.y() - ey, -1e-6) << o.raw_name;
@@ -446,11 +395,9 @@ TEST(SynthSceneTest, ObjectsDoNotInterpenetrateAndStayInTheRoom) {
     for (size_t a = 0; a < solid.size(); ++a)
       for (size_t b = a + 1; b < solid.size(); ++b) {
         ++pairs;
-        const double v = CuboidOverlapVolume(solid[a]->centre, solid[a]->size,
-                                             solid[a]->yaw, solid[b]->centre,
-                                             solid[b]->size, solid[b]->yaw);
-        EXPECT_LT(v, 1e-6) << "frame " << i << ": " << solid[a]->raw_name
-                           << " and " << solid[b]->raw_name;
+        const double v = CuboidOverlapVolume(solid[a]->centre, solid[a]->size, solid[a]->yaw,
+                                             solid[b]->centre, solid[b]->size, solid[b]->yaw);
+        EXPECT_LT(v, 1e-6) << "frame " << i << ": " << solid[a]->raw_name << " and " << solid[b]->raw_name;
       }
   }
   EXPECT_GT(class_objects, 1000);
@@ -463,16 +410,13 @@ TEST(SynthSceneTest, SceneTypesFollowTheTable) {
   c.set_frames(n);
   c.set_train_frames(0);
   std::vector<int> count(c.scene_types_size(), 0);
-  for (int i = 1; i <= n; ++i)
-    ++count[ChooseSceneType(c, i)];
+  for (int i = 1; i <= n; ++i) ++count[ChooseSceneType(c, i)];
   double total = 0;
-  for (const auto &t : c.scene_types())
-    total += t.frequency();
+  for (const auto& t : c.scene_types()) total += t.frequency();
   for (int k = 0; k < c.scene_types_size(); ++k) {
     const double p = c.scene_types(k).frequency() / total;
     const double tol = 4 * std::sqrt(p * (1 - p) / n) + 1e-4;
-    EXPECT_NEAR(static_cast<double>(count[k]) / n, p, tol)
-        << c.scene_types(k).name();
+    EXPECT_NEAR(static_cast<double>(count[k]) / n, p, tol) << c.scene_types(k).name();
   }
   // The scene built for a frame is the type chosen for it.
   for (int i = 1; i <= 60; ++i) {
@@ -491,13 +435,11 @@ TEST(SynthSceneTest, SceneTypesDecideTheFurniture) {
     ASSERT_TRUE(s.ok());
     ++scenes[s->scene_type];
     std::set<std::string> classes;
-    for (const SynthObject &o : s->objects)
-      if (o.class_index >= 0)
-        classes.insert(SynthClassNames()[o.class_index]);
-    for (const std::string &k : classes)
-      ++seen[s->scene_type][k];
+    for (const SynthObject& o : s->objects)
+      if (o.class_index >= 0) classes.insert(SynthClassNames()[o.class_index]);
+    for (const std::string& k : classes) ++seen[s->scene_type][k];
   }
-  auto rate = [&](const char *type, const char *cls) {
+  auto rate = [&](const char* type, const char* cls) {
     return static_cast<double>(seen[type][cls]) / std::max(1, scenes[type]);
   };
   EXPECT_GT(rate("bedroom", "bed"), 0.75);
@@ -521,10 +463,8 @@ TEST(SynthKinectTest, HolesBeyondRangeAndAtDiscontinuitiesNoneInFilledDepth) {
   c.set_room_depth_max_m(13);
   c.set_camera_pitch_min_deg(-8);
   c.set_camera_pitch_max_deg(-5);
-  for (auto &t : *c.mutable_scene_types())
-    t.set_room_size_max_m(0);
-  size_t far = 0, far_valid = 0, edge = 0, edge_missing = 0, smooth = 0,
-         smooth_missing = 0;
+  for (auto& t : *c.mutable_scene_types()) t.set_room_size_max_m(0);
+  size_t far = 0, far_valid = 0, edge = 0, edge_missing = 0, smooth = 0, smooth_missing = 0;
   for (int i = 1; i <= 8; ++i) {
     auto f = GenerateFrame(c, i);
     ASSERT_TRUE(f.ok()) << f.status().ToString();
@@ -541,8 +481,7 @@ TEST(SynthKinectTest, HolesBeyondRangeAndAtDiscontinuitiesNoneInFilledDepth) {
           continue;
         }
         float jump = 0;
-        for (size_t n : {k - 1, k + 1, k - w, k + w})
-          jump = std::max(jump, std::abs(f->true_depth[n] - z));
+        for (size_t n : {k - 1, k + 1, k - w, k + w}) jump = std::max(jump, std::abs(f->true_depth[n] - z));
         if (jump > 0.15f * z) {
           ++edge;
           edge_missing += f->raw_depth[k] == 0;
@@ -572,7 +511,7 @@ SynthScene BoxScene(int width, int height) {
   SynthMaterial grey;
   grey.albedo_a = grey.albedo_b = Eigen::Vector3f(0.5f, 0.5f, 0.5f);
   s.materials.push_back(grey);
-  auto add = [&](const Vector3d &lo, const Vector3d &hi) {
+  auto add = [&](const Vector3d& lo, const Vector3d& hi) {
     SynthObject o;
     o.raw_name = "box";
     o.label = SynthLabelOf("box");
@@ -587,15 +526,15 @@ SynthScene BoxScene(int width, int height) {
     s.parts.push_back(p);
     s.objects.push_back(o);
   };
-  add({-0.1, -0.1, -0.1}, {6.1, 8.1, 0}); // floor
-  add({-0.1, 8, -0.1}, {6.1, 8.1, 3.1});  // far wall, 4 m ahead
-  add({-0.1, -0.1, -0.1}, {6.1, 0, 3.1}); // the other walls and the ceiling
+  add({-0.1, -0.1, -0.1}, {6.1, 8.1, 0});        // floor
+  add({-0.1, 8, -0.1}, {6.1, 8.1, 3.1});         // far wall, 4 m ahead
+  add({-0.1, -0.1, -0.1}, {6.1, 0, 3.1});        // the other walls and the ceiling
   add({-0.1, -0.1, -0.1}, {0, 8.1, 3.1});
   add({6, -0.1, -0.1}, {6.1, 8.1, 3.1});
   add({-0.1, -0.1, 3}, {6.1, 8.1, 3.1});
-  add({2.7, 6.0, 1.0}, {3.3, 6.2, 2.0}); // the box, front face at 2 m
+  add({2.7, 6.0, 1.0}, {3.3, 6.2, 2.0});         // the box, front face at 2 m
   s.lights.push_back({Vector3d(3, 4, 2.9), 1.0f, Eigen::Vector3f(1, 1, 1)});
-  SynthCameraPose &c = s.camera;
+  SynthCameraPose& c = s.camera;
   c.width = width;
   c.height = height;
   c.fx = 518.8579 * width / 640;
@@ -606,8 +545,7 @@ SynthScene BoxScene(int width, int height) {
   Matrix3d base;
   base << 0, 0, 1, -1, 0, 0, 0, -1, 0;
   c.yaw = M_PI / 2;
-  c.room_from_camera =
-      Eigen::AngleAxisd(c.yaw, Vector3d::UnitZ()).toRotationMatrix() * base;
+  c.room_from_camera = Eigen::AngleAxisd(c.yaw, Vector3d::UnitZ()).toRotationMatrix() * base;
   return s;
 }
 
@@ -625,21 +563,16 @@ TEST(SynthKinectTest, ProjectorShadowNoiseAndQuantisationFollowTheModel) {
   for (int x = 0; x < w; ++x) {
     const float z = img->true_depth[static_cast<size_t>(row) * w + x];
     if (z < 2.5f) {
-      if (left < 0)
-        left = x;
+      if (left < 0) left = x;
       right = x;
     }
   }
   ASSERT_GT(left, 20);
   ASSERT_LT(right, w - 20);
-  // Shadow band to the box's left, as wide as the disparity jump f b (1/2 -
-  // 1/4) at this size.
-  const double expected =
-      s.camera.fx * c.kinect().baseline_m() * (1.0 / 2.0 - 1.0 / 4.0);
+  // Shadow band to the box's left, as wide as the disparity jump f b (1/2 - 1/4) at this size.
+  const double expected = s.camera.fx * c.kinect().baseline_m() * (1.0 / 2.0 - 1.0 / 4.0);
   int band = 0;
-  for (int x = left - 1;
-       x >= 0 && img->raw_depth[static_cast<size_t>(row) * w + x] == 0; --x)
-    ++band;
+  for (int x = left - 1; x >= 0 && img->raw_depth[static_cast<size_t>(row) * w + x] == 0; --x) ++band;
   EXPECT_NEAR(band, expected, 2.0);
   // No shadow on the right side.
   EXPECT_GT(img->raw_depth[static_cast<size_t>(row) * w + right + 2], 0.0f);
@@ -653,8 +586,7 @@ TEST(SynthKinectTest, ProjectorShadowNoiseAndQuantisationFollowTheModel) {
     std::set<float> levels;
     for (size_t k = 0; k < img->raw_depth.size(); ++k) {
       const float z = img->true_depth[k], r = img->raw_depth[k];
-      if (z < lo || z > hi || r == 0)
-        continue;
+      if (z < lo || z > hi || r == 0) continue;
       const double e = r - z;
       sum += e;
       sum2 += e * e;
@@ -667,28 +599,22 @@ TEST(SynthKinectTest, ProjectorShadowNoiseAndQuantisationFollowTheModel) {
   const double near_sd = spread(1.99f, 2.01f), far_sd = spread(3.99f, 4.01f);
   EXPECT_GT(far_sd / near_sd, 2.5);
   EXPECT_LT(far_sd / near_sd, 6.5);
-  // Quantised to 1/8 pixel of disparity: raw values on the box face take few
-  // distinct levels.
+  // Quantised to 1/8 pixel of disparity: raw values on the box face take few distinct levels.
   std::set<float> levels;
   for (size_t k = 0; k < img->raw_depth.size(); ++k)
-    if (img->true_depth[k] > 1.99f && img->true_depth[k] < 2.01f &&
-        img->raw_depth[k] > 0)
-      levels.insert(img->raw_depth[k]);
+    if (img->true_depth[k] > 1.99f && img->true_depth[k] < 2.01f && img->raw_depth[k] > 0) levels.insert(img->raw_depth[k]);
   EXPECT_LT(levels.size(), 20u);
-  const double step = 2.0 * 2.0 * c.kinect().disparity_step_px() /
-                      (c.kinect().focal_px() * c.kinect().baseline_m());
+  const double step = 2.0 * 2.0 * c.kinect().disparity_step_px() / (c.kinect().focal_px() * c.kinect().baseline_m());
   std::vector<float> sorted(levels.begin(), levels.end());
-  for (size_t k = 1; k < sorted.size(); ++k)
-    EXPECT_NEAR(sorted[k] - sorted[k - 1], step, 0.25 * step);
+  for (size_t k = 1; k < sorted.size(); ++k) EXPECT_NEAR(sorted[k] - sorted[k - 1], step, 0.25 * step);
 }
 
 TEST(SynthKinectTest, FilledDepthHasNoHolesWhenRawIsMostlyOrAllMissing) {
   SynthConfig c = SmallConfig();
   c.set_width(320);
   c.set_height(240);
-  // Only depths of 1.9-2.1 m are in range: the box and a band of floor and of
-  // ceiling. The far wall's hole touches every border, and the rows beyond the
-  // bands have no valid pixel at all.
+  // Only depths of 1.9-2.1 m are in range: the box and a band of floor and of ceiling. The far
+  // wall's hole touches every border, and the rows beyond the bands have no valid pixel at all.
   c.mutable_kinect()->set_min_range_m(1.9);
   c.mutable_kinect()->set_max_range_m(2.1);
   auto img = RenderScene(BoxScene(320, 240), c);
@@ -720,13 +646,10 @@ TEST(SynthGeneratorTest, AccelerometerAgreesWithGravity) {
   for (int i = 1; i <= 20; ++i) {
     auto f = GenerateFrame(c, i);
     ASSERT_TRUE(f.ok());
-    const Vector3d up_true =
-        CameraRotation(f->truth).transpose() * Vector3d(0, 0, 1);
+    const Vector3d up_true = CameraRotation(f->truth).transpose() * Vector3d(0, 0, 1);
     const Vector3d up(f->accel[0], f->accel[1], f->accel[2]);
     EXPECT_NEAR(up.norm(), 1.0, 1e-5);
-    const double angle =
-        std::acos(std::clamp(up.normalized().dot(up_true), -1.0, 1.0)) * 180 /
-        M_PI;
+    const double angle = std::acos(std::clamp(up.normalized().dot(up_true), -1.0, 1.0)) * 180 / M_PI;
     EXPECT_LT(angle, 0.5) << "frame " << i;
     EXPECT_NEAR(f->accel[3], std::asin(up.z()) * 180 / M_PI, 1e-3);
     EXPECT_NEAR(f->accel[3], f->truth.camera().pitch_deg(), 0.5);
@@ -757,7 +680,7 @@ TEST(SynthGeneratorTest, SplitIsDeterministicAndComplete) {
   EXPECT_EQ(all.size(), 1449u);
   EXPECT_EQ(*all.begin(), 1);
   EXPECT_EQ(*all.rbegin(), 1449);
-  EXPECT_NE(a->train.back(), 795); // shuffled, not the first 795
+  EXPECT_NE(a->train.back(), 795);  // shuffled, not the first 795
   for (int i : {a->train[0], a->test[0], a->test[10]}) {
     auto t = IsSynthTrainFrame(nyu, i);
     ASSERT_TRUE(t.ok());
@@ -771,5 +694,5 @@ TEST(SynthGeneratorTest, SplitIsDeterministicAndComplete) {
   EXPECT_FALSE(f->truth.train());
 }
 
-} // namespace
-} // namespace hs
+}  // namespace
+}  // namespace hs
