@@ -1,0 +1,5 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+add_executable(learn_test logistic_regression_test.cc)
+target_link_libraries(learn_test PRIVATE hs_learn GTest::gtest_main)
+gtest_discover_tests(learn_test)
