@@ -12,7 +12,9 @@ int main(int argc, char** argv) {
       "  layout   gravity angle and floor height errors (truth: hs-synth's truth.pb, SUN\n"
       "           RGB-D's Rtilt, or NYU's camera_rotations_NYU.txt; set in the eval section)\n"
       "  gt-fit   IoU of the fitted ground-truth cuboids against hs-synth's true cuboids\n"
-      "Not built yet: boundaries, recall, labels, detections.\n"
+      "  boundaries  BSDS-style boundary precision/recall (ODS F, AP) of gPb_rgb, gPb_depth,\n"
+      "           gPb_rgbd and two baselines (Canny; Sobel on image + depth)\n"
+      "Not built yet: recall, labels, detections.\n"
       "Example:\n"
       "  hs-eval layout --experiment experiments/demo/experiment.pbtxt --cache cache --json",
       "hs-eval"};
@@ -26,6 +28,7 @@ int main(int argc, char** argv) {
   app.add_flag("--json", json, "print the figures as JSON");
   auto* layout = app.add_subcommand("layout", "gravity and floor errors");
   auto* gt_fit = app.add_subcommand("gt-fit", "IoU of fitted against true cuboids");
+  auto* boundaries = app.add_subcommand("boundaries", "boundary precision and recall");
   CLI11_PARSE(app, argc, argv);
   hs::InitLogging(flags.verbosity);
 
@@ -60,6 +63,20 @@ int main(int argc, char** argv) {
       std::printf("  IoU with the difficult ones: median %.3f, p10 %.3f\n",
                   e->iou_with_difficult.median, e->iou_with_difficult.p10);
       for (const std::string& w : e->worst) std::printf("  worst: %s\n", w.c_str());
+    }
+    return 0;
+  }
+  if (*boundaries) {
+    auto e = hs::EvaluateBoundaries(context);
+    if (!e.ok()) return hs::cmd::Report(kProgram, e.status());
+    if (json) {
+      std::printf("%s\n", hs::ToJson(*e).c_str());
+    } else {
+      std::printf("boundaries: %d %s frames (truth: %s)\n", e->frames, e->split.c_str(),
+                  e->truth.c_str());
+      for (const auto& [name, s] : e->scores)
+        std::printf("  %-6s ODS F %.3f (P %.3f, R %.3f at %.2f), AP %.3f\n", name.c_str(),
+                    s.ods_f, s.ods_precision, s.ods_recall, s.ods_threshold, s.ap);
     }
     return 0;
   }

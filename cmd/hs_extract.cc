@@ -4,6 +4,7 @@
 
 #include "cmd/common.h"
 #include "lib/core/logging.h"
+#include "lib/pipeline/boundary_stage.h"
 #include "lib/pipeline/gt_cuboids_stage.h"
 #include "lib/pipeline/layout_stage.h"
 
@@ -13,7 +14,9 @@ int main(int argc, char** argv) {
       "hs-extract: run one per-frame stage of an experiment into the store.\n"
       "  layout      gravity, floor and walls from the depth (reads: dataset)\n"
       "  gt-cuboids  a ground-truth cuboid per annotated object (reads: dataset, layout)\n"
-      "Not built yet: boundaries, superpixels, proposals, features.\n"
+      "  boundaries  gPb_rgb, gPb_depth and gPb_rgbd maps, with the cue weights learned on\n"
+      "              training frames first (reads: dataset)\n"
+      "Not built yet: superpixels, proposals, features.\n"
       "Example:\n"
       "  hs-extract layout --experiment experiments/demo/experiment.pbtxt --cache cache",
       "hs-extract"};
@@ -27,6 +30,7 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "worker threads (default: runtime.threads, 0 = all cores)");
   auto* layout = app.add_subcommand("layout", "gravity, floor and walls per frame");
   auto* gt = app.add_subcommand("gt-cuboids", "ground-truth cuboids per frame");
+  auto* boundaries = app.add_subcommand("boundaries", "boundary maps per frame");
   CLI11_PARSE(app, argc, argv);
   hs::InitLogging(flags.verbosity);
 
@@ -35,6 +39,7 @@ int main(int argc, char** argv) {
   std::function<hs::StatusOr<hs::StageRunSummary>(const hs::StageContext&)> run;
   if (*layout) run = hs::RunLayoutStage;
   if (*gt) run = hs::RunGtCuboidsStage;
+  if (*boundaries) run = hs::RunBoundaryStages;
   auto summary = run((*session)->context);
   if (!summary.ok()) return hs::cmd::Report(kProgram, summary.status());
   hs::cmd::PrintStageSummary(*summary);

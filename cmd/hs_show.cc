@@ -14,6 +14,8 @@ int main(int argc, char** argv) {
       "hs-show: draw a frame: the RGB with its ground-truth cuboids (projected wireframes,\n"
       "coloured and named by class), the depth as a colour map, and a top-down view of the room.\n"
       "Reads: the dataset, layout and gt-cuboids stages (whatever has run). Writes: a PNG.\n"
+      "With --boundaries: the frame beside its gPb_rgb, gPb_depth and gPb_rgbd maps instead\n"
+      "(reads the boundaries stage).\n"
       "Example:\n"
       "  hs-show --experiment experiments/demo/experiment.pbtxt --frame 000001 --out x.png",
       "hs-show"};
@@ -23,13 +25,16 @@ int main(int argc, char** argv) {
   app.add_option("--experiment", experiment_path, "experiment.pbtxt")->required();
   app.add_option("--frame", frame, "frame id, e.g. 000001 or nyu0001")->required();
   app.add_option("--out", out, "PNG to write")->required();
+  bool boundaries = false;
+  app.add_flag("--boundaries", boundaries, "draw the boundary maps");
   CLI11_PARSE(app, argc, argv);
   hs::InitLogging(flags.verbosity);
 
   auto session = hs::cmd::OpenExperiment(app, flags, experiment_path, /*create=*/false);
   if (!session.ok()) return hs::cmd::Report(kProgram, session.status());
   const hs::StageContext& context = (*session)->context;
-  auto image = hs::RenderFrameView(context, frame);
+  auto image = boundaries ? hs::RenderBoundaryView(context, frame)
+                          : hs::RenderFrameView(context, frame);
   if (!image.ok()) return hs::cmd::Report(kProgram, image.status());
   const auto parent = std::filesystem::path(out).parent_path();
   if (!parent.empty()) std::filesystem::create_directories(parent);

@@ -15,7 +15,9 @@
 #include <spdlog/spdlog.h>
 
 #include "lib/core/proto_text.h"
+#include "lib/boundary/baselines.h"
 #include "lib/geometry/iou3d.h"
+#include "lib/pipeline/boundary_stage.h"
 #include "lib/pipeline/dataset_stage.h"
 #include "lib/pipeline/frame_data.h"
 #include "lib/pipeline/gt_cuboids_stage.h"
@@ -226,6 +228,44 @@ StatusOr<GtFitEvaluation> EvaluateGtFit(const StageContext& context) {
   return e;
 }
 
+StatusOr<BoundaryEvaluation> EvaluateBoundaries(const StageContext& context) {
+  ArtifactStore& store = *context.store;
+  const holiscene::BoundaryConfig& config = context.experiment->boundaries();
+  HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetStageKey(*context.experiment, context.experiment_dir));
+  HS_ASSIGN_OR_RETURN(StageKey maps_key, BoundariesStageKey(context));
+  HS_RETURN_IF_ERROR(RequireComplete(store, maps_key));
+  HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, maps_key));
+  HS_ASSIGN_OR_RETURN(std::set<std::string> measured, SplitFrames(context, dataset, items));
+  const std::vector<std::string> names = {"rgb", "depth", "rgbd", "canny", "sobel"};
+  BoundaryBenchmarkOptions options;
+  std::vector<BoundaryCounts> counts(names.size());
+  BoundaryEvaluation e;
+  e.split = context.experiment->eval().split();
+  std::set<std::string> kinds;
+  for (const std::string& item : items) {
+    if (!measured.count(item)) continue;
+    holiscene::Frame frame;
+    HS_RETURN_IF_ERROR(store.Get(dataset.ItemKey(item), &frame));
+    HS_ASSIGN_OR_RETURN(BoundaryFrame f, PrepareBoundaryFrame(frame, config));
+    if (f.truth.empty()) continue;
+    holiscene::BoundaryMaps stored;
+    HS_RETURN_IF_ERROR(store.Get(maps_key.ItemKey(item), &stored));
+    HS_ASSIGN_OR_RETURN(DecodedBoundaryMaps maps, DecodeBoundaryMaps(stored, item));
+    HS_ASSIGN_OR_RETURN(cv::Mat canny, CannyBoundaries(f.rgb, {}));
+    HS_ASSIGN_OR_RETURN(cv::Mat sobel, SobelRgbdBoundaries(f.rgb, f.depth, {}));
+    const cv::Mat evaluated = f.truth_complete ? cv::Mat() : f.labelled;
+    kinds.insert(f.truth_complete ? "instances+depth" : "labels (partial)");
+    const cv::Mat* predictions[] = {&maps.rgb, &maps.depth, &maps.rgbd, &canny, &sobel};
+    for (size_t i = 0; i < names.size(); ++i)
+      HS_RETURN_IF_ERROR(counts[i].Accumulate(*predictions[i], f.truth, evaluated, options)
+                             .WithContext(fmt::format("frame {}, {}", item, names[i])));
+    e.frames++;
+  }
+  for (const std::string& k : kinds) e.truth += (e.truth.empty() ? "" : "+") + k;
+  for (size_t i = 0; i < names.size(); ++i) e.scores.emplace_back(names[i], ScoreBoundaries(counts[i]));
+  return e;
+}
+
 namespace {
 nlohmann::ordered_json Summary(const SampleSummary& s) {
   auto num = [](double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr); };
@@ -242,6 +282,23 @@ std::string ToJson(const LayoutEvaluation& e) {
                       {"gravity_error_deg", Summary(e.gravity_error_deg)},
                       {"floor_error_m", Summary(e.floor_error_m)},
                       {"worst", e.worst}};
+  return j.dump(2);
+}
+
+std::string ToJson(const BoundaryEvaluation& e) {
+  nlohmann::ordered_json ods = nlohmann::ordered_json::object(), ap = ods, threshold = ods,
+                         precision = ods, recall = ods;
+  for (const auto& [name, s] : e.scores) {
+    ods[name] = s.ods_f;
+    ap[name] = s.ap;
+    threshold[name] = s.ods_threshold;
+    precision[name] = s.ods_precision;
+    recall[name] = s.ods_recall;
+  }
+  nlohmann::ordered_json j = {{"frames", e.frames},      {"split", e.split},
+                              {"truth", e.truth},        {"ods_f", ods},
+                              {"ap", ap},                {"ods_threshold", threshold},
+                              {"ods_precision", precision}, {"ods_recall", recall}};
   return j.dump(2);
 }
 

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "lib/eval/boundary_benchmark.h"
 #include "lib/eval/stats.h"
 #include "lib/pipeline/stage_context.h"
 
@@ -37,10 +38,23 @@ struct GtFitEvaluation {
   std::vector<std::string> worst;    // the worst fits among `objects`, "id class: IoU"
 };
 
+struct BoundaryEvaluation {
+  std::string split;
+  int frames = 0;     // frames with ground truth measured
+  std::string truth;  // "instances+depth", "labels (partial)", or both joined by "+"
+  // By detector: "rgb", "depth", "rgbd" (the stored gPb maps), "canny", "sobel" (baselines
+  // computed in the same run on the same working-size frames).
+  std::vector<std::pair<std::string, BoundaryScores>> scores;
+};
+
 StatusOr<LayoutEvaluation> EvaluateLayout(const StageContext& context);
 StatusOr<GtFitEvaluation> EvaluateGtFit(const StageContext& context);
 
 std::string ToJson(const LayoutEvaluation& e);
 std::string ToJson(const GtFitEvaluation& e);
+// BSDS-style boundary precision / recall of the boundaries stage (lib/eval/boundary_benchmark.h)
+// over the eval split's frames with labels.
+StatusOr<BoundaryEvaluation> EvaluateBoundaries(const StageContext& context);
+std::string ToJson(const BoundaryEvaluation& e);
 
 }  // namespace hs

@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "lib/geometry/cuboid.h"
+#include "lib/pipeline/boundary_stage.h"
 #include "lib/pipeline/dataset_stage.h"
 #include "lib/pipeline/frame_data.h"
 #include "lib/pipeline/gt_cuboids_stage.h"
@@ -163,6 +164,42 @@ StatusOr<cv::Mat> RenderFrameView(const StageContext& context, const std::string
               {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 2, cv::LINE_AA);
   cv::Mat out;
   cv::hconcat(std::vector<cv::Mat>{left, right, top}, out);
+  return out;
+}
+
+StatusOr<cv::Mat> RenderBoundaryView(const StageContext& context, const std::string& frame_id) {
+  ArtifactStore& store = *context.store;
+  HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetStageKey(*context.experiment, context.experiment_dir));
+  HS_ASSIGN_OR_RETURN(StageKey maps_key, BoundariesStageKey(context));
+  holiscene::Frame frame;
+  HS_RETURN_IF_ERROR(store.Get(dataset.ItemKey(frame_id), &frame));
+  holiscene::BoundaryMaps stored;
+  const Status got = store.Get(maps_key.ItemKey(frame_id), &stored);
+  if (got.IsNotFound())
+    return Status::NotFound(fmt::format(
+        "frame '{}' has no boundary maps in {} (hs-extract boundaries first?)", frame_id,
+        maps_key.ToString()));
+  HS_RETURN_IF_ERROR(got);
+  HS_ASSIGN_OR_RETURN(DecodedBoundaryMaps maps, DecodeBoundaryMaps(stored, frame_id));
+  HS_ASSIGN_OR_RETURN(cv::Mat rgb, RgbOf(frame));
+  cv::Mat small;
+  cv::resize(rgb, small, maps.rgb.size(), 0, 0, cv::INTER_AREA);
+  cv::cvtColor(small, small, cv::COLOR_RGB2BGR);
+  std::vector<cv::Mat> panels = {small};
+  const std::pair<const cv::Mat*, const char*> named[] = {
+      {&maps.rgb, "gPb_rgb"}, {&maps.depth, "gPb_depth"}, {&maps.rgbd, "gPb_rgbd"}};
+  for (const auto& [map, name] : named) {
+    cv::Mat grey, panel;
+    map->convertTo(grey, CV_8UC1, 255.0);
+    cv::cvtColor(grey, panel, cv::COLOR_GRAY2BGR);
+    cv::putText(panel, name, {6, 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {0, 200, 255}, 1,
+                cv::LINE_AA);
+    panels.push_back(panel);
+  }
+  cv::putText(panels[0], frame_id, {6, 18}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {255, 255, 255}, 1,
+              cv::LINE_AA);
+  cv::Mat out;
+  cv::hconcat(panels, out);
   return out;
 }
 

@@ -15,6 +15,11 @@ namespace hs {
 
 StatusOr<cv::Mat> RenderFrameView(const StageContext& context, const std::string& frame_id);
 
+// hs-show --boundaries: the frame's RGB at the boundaries' working size beside gPb_rgb,
+// gPb_depth and gPb_rgbd (white = boundary probability 1), each named. Needs the boundaries
+// stage.
+StatusOr<cv::Mat> RenderBoundaryView(const StageContext& context, const std::string& frame_id);
+
 // A fixed, distinct colour per class id (BGR), so pictures of different frames agree.
 cv::Scalar ClassColor(int class_id);
 
