@@ -56,5 +56,7 @@ timed "hs-extract layout" "$frames" 0 \
   "$bin/hs-extract" layout --experiment "$exp" --cache "$cache" --threads 1 -q
 timed "hs-extract gt-cuboids" "$frames" 0 \
   "$bin/hs-extract" gt-cuboids --experiment "$exp" --cache "$cache" --threads 1 -q
+timed "hs-extract boundaries (built-in weights)" "$frames" 0 \
+  "$bin/hs-extract" boundaries --experiment "$exp" --cache "$cache" --threads 1 -q
 timed "hs-extract layout (second run: cache hit)" "$frames" 0 \
   "$bin/hs-extract" layout --experiment "$exp" --cache "$cache" --threads 1 -q

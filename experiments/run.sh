@@ -24,14 +24,26 @@ if grep -q '^gt_cuboids' "$exp"; then
   echo "== hs-extract gt-cuboids =="
   "$bin/hs-extract" gt-cuboids --experiment "$exp" --cache "$cache"
 fi
+if grep -q '^boundaries' "$exp"; then
+  echo "== hs-extract boundaries =="
+  "$bin/hs-extract" boundaries --experiment "$exp" --cache "$cache"
+fi
 echo "== hs-eval layout =="
 "$bin/hs-eval" layout --experiment "$exp" --cache "$cache" --json | tee "$out/layout.json"
 if grep -q 'synth_truth' "$exp"; then
   echo "== hs-eval gt-fit =="
   "$bin/hs-eval" gt-fit --experiment "$exp" --cache "$cache" --json | tee "$out/gt-fit.json"
 fi
+if grep -q '^boundaries' "$exp"; then
+  echo "== hs-eval boundaries =="
+  "$bin/hs-eval" boundaries --experiment "$exp" --cache "$cache" --json | tee "$out/boundaries.json"
+fi
 echo "== hs-show =="
 for f in ${SHOW:-000001 000002 000003}; do
   "$bin/hs-show" --experiment "$exp" --cache "$cache" --frame "$f" --out "$out/frame-$f.png"
+  if grep -q '^boundaries' "$exp"; then
+    "$bin/hs-show" --experiment "$exp" --cache "$cache" --frame "$f" --boundaries \
+      --out "$out/boundaries-$f.png"
+  fi
 done
 echo "Figures and pictures are in $out/"

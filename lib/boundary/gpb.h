@@ -33,7 +33,7 @@ struct GpbOptions {
   int num_orientations = 8;
   // Half-disc radii of the local cues in pixels of the given images; empty = the
   // oriented-gradient defaults. Default empty.
-  std::vector<double> radii;
+  std::vector<int> radii;
   // Eigenvectors of the spectral cue (the constant one excluded); 0 = no spectral cue.
   // Count, >= 0. Default 16.
   int num_eigenvectors = 16;
@@ -87,6 +87,14 @@ std::vector<std::string> DepthCueNames(const GpbOptions& options);
 // all read 0.3 is at p = 0.5 and one at 0 is at p ~ 0.05 (the cues' typical values on and off
 // edges).
 void DefaultCueWeights(int num_cues, std::vector<double>* weights, double* bias);
+
+// Non-maximum suppression of a boundary map across its edges: a pixel is kept when its value
+// is at least the (bilinearly interpolated) values one pixel away on both sides, along the
+// normal of its orientation o (the edge runs along (cos t, -sin t), t = o * pi /
+// num_orientations, so the normal is (sin t, cos t)); others become 0. The thin map is what the
+// boundary benchmark measures, as gPb's is.
+cv::Mat NonMaxSuppressed(const cv::Mat& probability, const cv::Mat& orientation,
+                         int num_orientations);
 
 // The values of every cue at pixel (x, y) at its orientation (for training samples).
 void CueVector(const BoundaryCues& cues, const cv::Mat& orientation, int x, int y,

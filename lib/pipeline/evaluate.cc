@@ -255,7 +255,13 @@ StatusOr<BoundaryEvaluation> EvaluateBoundaries(const StageContext& context) {
     HS_ASSIGN_OR_RETURN(cv::Mat sobel, SobelRgbdBoundaries(f.rgb, f.depth, {}));
     const cv::Mat evaluated = f.truth_complete ? cv::Mat() : f.labelled;
     kinds.insert(f.truth_complete ? "instances+depth" : "labels (partial)");
-    const cv::Mat* predictions[] = {&maps.rgb, &maps.depth, &maps.rgbd, &canny, &sobel};
+    // The gPb maps thinned across their edges, as gPb's benchmark sees them; Canny thins its
+    // own, the Sobel baseline is left as it is (the benchmark thins every thresholded map).
+    const int n = stored.num_orientations();
+    const cv::Mat rgb = NonMaxSuppressed(maps.rgb, maps.orientation, n);
+    const cv::Mat depth = NonMaxSuppressed(maps.depth, maps.orientation, n);
+    const cv::Mat rgbd = NonMaxSuppressed(maps.rgbd, maps.orientation, n);
+    const cv::Mat* predictions[] = {&rgb, &depth, &rgbd, &canny, &sobel};
     for (size_t i = 0; i < names.size(); ++i)
       HS_RETURN_IF_ERROR(counts[i].Accumulate(*predictions[i], f.truth, evaluated, options)
                              .WithContext(fmt::format("frame {}, {}", item, names[i])));

@@ -1,0 +1,991 @@
+// The spectral boundary cue: intervening-contour affinity, shift-invert block Lanczos on the
+// normalised Laplacian, oriented Gaussian derivatives of the eigenvectors. See spectral.h.
+// Thread-safety: reentrant; every buffer is local to the call.
+#include "lib/boundary/spectral.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <numbers>
+#include <string>
+#include <utility>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/OrderingMethods>
+#include <Eigen/SparseCholesky>
+#include <fmt/format.h>
+
+#include "lib/core/rng.h"
+
+namespace hs {
+
+namespace {
+
+using SparseMatrixD = Eigen::SparseMatrix<double>;
+
+// Degrees below this fraction of the largest degree are raised to it (see spectral.h).
+constexpr double kDegreeFloor = 1e-12;
+// Eigenvalues below this are taken as this in the sPb weights 1 / sqrt(lambda).
+constexpr double kMinWeightEigenvalue = 1e-12;
+// A block column whose norm after orthogonalisation is below this fraction of its norm before
+// is linearly dependent on the basis (what is left is rounding), and is replaced.
+constexpr double kDependentFraction = 1e-13;
+// The exact Ritz residuals are computed once their cheap upper bound is within this factor of
+// the tolerance (the bound runs ~10x high on image graphs).
+constexpr double kExactResidualGate = 1e4;
+// Rows of the basis rotated together at a thick restart.
+constexpr int kRestartRows = 256;
+// Grid regions of at most this many nodes are not dissected further.
+constexpr int kDissectionLeafNodes = 16;
+
+// ---------------------------------------------------------------------------------------------
+// Affinity.
+
+// One offset (dx, dy) of the half plane dy > 0 or (dy == 0, dx > 0), with the pixels its segment
+// touches as linear-index offsets from the segment's start, for a grid of a given width.
+struct SegmentOffset {
+  int dx = 0;
+  int dy = 0;
+  std::vector<int> crossed;
+};
+
+// Whether the segment from (0, 0) to (dx, dy) touches the closed unit square of pixel (px, py).
+// Everything is doubled so that the square's sides are at odd integers: exact arithmetic.
+bool SegmentTouchesPixel(int dx, int dy, int px, int py) {
+  const int64_t x_lo = 2 * px - 1, x_hi = 2 * px + 1, y_lo = 2 * py - 1, y_hi = 2 * py + 1;
+  if (std::min(0, 2 * dx) > x_hi || std::max(0, 2 * dx) < x_lo) return false;
+  if (std::min(0, 2 * dy) > y_hi || std::max(0, 2 * dy) < y_lo) return false;
+  // The square is disjoint from the segment's line iff all four corners lie strictly on one side.
+  int positive = 0, negative = 0;
+  for (const int64_t x : {x_lo, x_hi}) {
+    for (const int64_t y : {y_lo, y_hi}) {
+      const int64_t side = static_cast<int64_t>(dx) * y - static_cast<int64_t>(dy) * x;
+      positive += side > 0;
+      negative += side < 0;
+    }
+  }
+  return positive < 4 && negative < 4;
+}
+
+std::vector<SegmentOffset> HalfPlaneOffsets(double radius, int width) {
+  const int reach = static_cast<int>(std::floor(radius));
+  std::vector<SegmentOffset> offsets;
+  for (int dy = 0; dy <= reach; ++dy) {
+    for (int dx = -reach; dx <= reach; ++dx) {
+      if (dy == 0 && dx <= 0) continue;
+      if (static_cast<double>(dx * dx + dy * dy) > radius * radius) continue;
+      SegmentOffset o;
+      o.dx = dx;
+      o.dy = dy;
+      for (int py = std::min(0, dy); py <= std::max(0, dy); ++py) {
+        for (int px = std::min(0, dx); px <= std::max(0, dx); ++px) {
+          if (SegmentTouchesPixel(dx, dy, px, py)) o.crossed.push_back(py * width + px);
+        }
+      }
+      offsets.push_back(std::move(o));
+    }
+  }
+  return offsets;
+}
+
+Status CheckEdgeStrength(const cv::Mat& edge_strength) {
+  if (edge_strength.empty()) return Status::InvalidArgument("edge_strength: empty image");
+  if (edge_strength.type() != CV_32FC1) {
+    return Status::InvalidArgument(fmt::format("edge_strength: type {}, want CV_32FC1",
+                                               edge_strength.type()));
+  }
+  for (int y = 0; y < edge_strength.rows; ++y) {
+    const float* row = edge_strength.ptr<float>(y);
+    for (int x = 0; x < edge_strength.cols; ++x) {
+      // Written so that NaN fails too.
+      if (!(row[x] >= 0.0f && row[x] <= 1.0f)) {
+        return Status::InvalidArgument(fmt::format(
+            "edge_strength: value {} at (x {}, y {}) is not in [0, 1]", row[x], x, y));
+      }
+    }
+  }
+  return Status::OK();
+}
+
+// The affinity of a checked image with checked options.
+SparseMatrixD BuildAffinity(const cv::Mat& edge_strength, const AffinityOptions& options) {
+  const int width = edge_strength.cols, height = edge_strength.rows;
+  const int n = width * height;
+  const std::vector<SegmentOffset> half = HalfPlaneOffsets(options.radius, width);
+  const int num_half = static_cast<int>(half.size());
+
+  // A contiguous copy, so that the crossed-pixel offsets are plain index offsets.
+  std::vector<float> e(static_cast<size_t>(n));
+  for (int y = 0; y < height; ++y) {
+    std::memcpy(e.data() + static_cast<size_t>(y) * width, edge_strength.ptr<float>(y),
+                sizeof(float) * width);
+  }
+
+  // value[p * num_half + o]: W between p and p + offset o (when that pixel exists).
+  const double inv_rho = 1.0 / options.rho;
+  std::vector<double> value(static_cast<size_t>(n) * num_half, 0.0);
+  for (int o = 0; o < num_half; ++o) {
+    const SegmentOffset& s = half[o];
+    const int x_begin = std::max(0, -s.dx), x_end = std::min(width, width - s.dx);
+    for (int y = 0; y + s.dy < height; ++y) {
+      for (int x = x_begin; x < x_end; ++x) {
+        const int p = y * width + x;
+        float m = 0.0f;
+        for (const int c : s.crossed) m = std::max(m, e[p + c]);
+        value[static_cast<size_t>(p) * num_half + o] = std::exp(-static_cast<double>(m) * inv_rho);
+      }
+    }
+  }
+
+  // Every offset of the full disc, in increasing linear-index order (so that each column's rows
+  // come out sorted): the mirrored half first, then the half itself.
+  struct FullOffset {
+    int dx, dy, half_index;
+    bool mirrored;
+  };
+  std::vector<FullOffset> full;
+  for (int o = 0; o < num_half; ++o) full.push_back({-half[o].dx, -half[o].dy, o, true});
+  for (int o = 0; o < num_half; ++o) full.push_back({half[o].dx, half[o].dy, o, false});
+  std::sort(full.begin(), full.end(), [](const FullOffset& a, const FullOffset& b) {
+    return a.dy != b.dy ? a.dy < b.dy : a.dx < b.dx;
+  });
+
+  SparseMatrixD w(n, n);
+  std::vector<int> starts(static_cast<size_t>(n) + 1, 0);
+  std::vector<int> rows;
+  std::vector<double> vals;
+  rows.reserve(static_cast<size_t>(n) * full.size());
+  vals.reserve(static_cast<size_t>(n) * full.size());
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      const int j = y * width + x;
+      for (const FullOffset& f : full) {
+        const int xi = x + f.dx, yi = y + f.dy;
+        if (xi < 0 || xi >= width || yi < 0 || yi >= height) continue;
+        const int i = yi * width + xi;
+        // The pair's value is stored at its half-plane start: i for a mirrored offset.
+        const int start = f.mirrored ? i : j;
+        rows.push_back(i);
+        vals.push_back(value[static_cast<size_t>(start) * num_half + f.half_index]);
+      }
+      starts[static_cast<size_t>(j) + 1] = static_cast<int>(rows.size());
+    }
+  }
+  w.resizeNonZeros(static_cast<Eigen::Index>(rows.size()));
+  std::copy(starts.begin(), starts.end(), w.outerIndexPtr());
+  std::copy(rows.begin(), rows.end(), w.innerIndexPtr());
+  std::copy(vals.begin(), vals.end(), w.valuePtr());
+  return w;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Nested dissection.
+
+void Dissect(int width, int separator, int x0, int x1, int y0, int y1, std::vector<int>* order) {
+  const int w = x1 - x0, h = y1 - y0;
+  if (w <= 0 || h <= 0) return;
+  const bool split_x = w >= h;
+  const int side = split_x ? w : h;
+  if (w * h <= kDissectionLeafNodes || side < separator + 2) {
+    for (int y = y0; y < y1; ++y) {
+      for (int x = x0; x < x1; ++x) order->push_back(y * width + x);
+    }
+    return;
+  }
+  if (split_x) {
+    const int c = x0 + (w - separator) / 2;
+    Dissect(width, separator, x0, c, y0, y1, order);
+    Dissect(width, separator, c + separator, x1, y0, y1, order);
+    for (int y = y0; y < y1; ++y) {
+      for (int x = c; x < c + separator; ++x) order->push_back(y * width + x);
+    }
+  } else {
+    const int c = y0 + (h - separator) / 2;
+    Dissect(width, separator, x0, x1, y0, c, order);
+    Dissect(width, separator, x0, x1, c + separator, y1, order);
+    for (int y = c; y < c + separator; ++y) {
+      for (int x = x0; x < x1; ++x) order->push_back(y * width + x);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The shift-inverted operator.
+
+// L_sym + shift * I in the elimination order ("new" indices), its Cholesky factor copied into
+// plain arrays for the block solve, and what maps back to the caller's node order.
+struct ShiftedLaplacian {
+  int n = 0;
+  double shift = 0.0;
+  std::vector<int> old_of_new;
+  std::vector<int> new_of_old;
+  Eigen::VectorXd inv_sqrt_degree;  // caller's order: 1 / sqrt(floored degree)
+  SparseMatrixD upper;              // new order, upper triangle with the diagonal
+  // Factor L (new order): column j's strictly-lower entries are l_rows / l_vals in
+  // [l_starts[j], l_starts[j + 1]); l_inv_diag[j] = 1 / L_jj.
+  std::vector<int> l_starts;
+  std::vector<int> l_rows;
+  std::vector<double> l_vals;
+  std::vector<double> l_inv_diag;
+};
+
+// Builds op->upper, degrees and permutations from `w` (checked: square, symmetric, >= 0).
+// `order` is the elimination order (old index eliminated k-th), or empty for the identity.
+void BuildShiftedLaplacian(const SparseMatrixD& w, std::span<const int> order, double shift,
+                           ShiftedLaplacian* op) {
+  const int n = static_cast<int>(w.rows());
+  op->n = n;
+  op->shift = shift;
+  op->old_of_new.resize(static_cast<size_t>(n));
+  op->new_of_old.resize(static_cast<size_t>(n));
+  for (int k = 0; k < n; ++k) op->old_of_new[k] = order.empty() ? k : order[k];
+  for (int k = 0; k < n; ++k) op->new_of_old[op->old_of_new[k]] = k;
+
+  Eigen::VectorXd degree = Eigen::VectorXd::Zero(n);
+  Eigen::VectorXd self_loop = Eigen::VectorXd::Zero(n);
+  for (int j = 0; j < n; ++j) {
+    for (SparseMatrixD::InnerIterator it(w, j); it; ++it) {
+      degree[j] += it.value();
+      if (it.index() == j) self_loop[j] += it.value();
+    }
+  }
+  const double max_degree = n > 0 ? degree.maxCoeff() : 0.0;
+  const double floor = max_degree > 0.0 ? kDegreeFloor * max_degree : 1.0;
+  op->inv_sqrt_degree.resize(n);
+  for (int i = 0; i < n; ++i) op->inv_sqrt_degree[i] = 1.0 / std::sqrt(std::max(degree[i], floor));
+
+  // Column c of the upper triangle holds, from old column j = old_of_new[c], the entries whose new
+  // row is below c, then the diagonal.
+  std::vector<int> starts(static_cast<size_t>(n) + 1, 0);
+  for (int c = 0; c < n; ++c) {
+    const int j = op->old_of_new[c];
+    int count = 1;
+    for (SparseMatrixD::InnerIterator it(w, j); it; ++it) {
+      count += op->new_of_old[it.index()] < c;
+    }
+    starts[c + 1] = starts[c] + count;
+  }
+  SparseMatrixD& u = op->upper;
+  u.resize(n, n);
+  u.resizeNonZeros(starts[n]);
+  std::copy(starts.begin(), starts.end(), u.outerIndexPtr());
+  int* rows = u.innerIndexPtr();
+  double* vals = u.valuePtr();
+  std::vector<std::pair<int, double>> column;
+  for (int c = 0; c < n; ++c) {
+    const int j = op->old_of_new[c];
+    column.clear();
+    for (SparseMatrixD::InnerIterator it(w, j); it; ++it) {
+      const int r = op->new_of_old[it.index()];
+      if (r < c) {
+        column.emplace_back(
+            r, -it.value() * op->inv_sqrt_degree[it.index()] * op->inv_sqrt_degree[j]);
+      }
+    }
+    std::sort(column.begin(), column.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    int p = starts[c];
+    for (const auto& [r, v] : column) {
+      rows[p] = r;
+      vals[p++] = v;
+    }
+    rows[p] = c;
+    vals[p] = 1.0 + shift - self_loop[j] * op->inv_sqrt_degree[j] * op->inv_sqrt_degree[j];
+  }
+}
+
+Status FactorShiftedLaplacian(ShiftedLaplacian* op) {
+  // Upper + natural order: Eigen reads the matrix in place (no ordering, no copy).
+  Eigen::SimplicialLLT<SparseMatrixD, Eigen::Upper, Eigen::NaturalOrdering<int>> llt;
+  llt.compute(op->upper);
+  if (llt.info() != Eigen::Success) {
+    return Status::Internal(
+        "eigen solver: Cholesky factorisation of L_sym + shift * I failed (not positive "
+        "definite; is shift too small for the rounding of this graph?)");
+  }
+  const SparseMatrixD& l = llt.matrixL().nestedExpression();
+  const int n = op->n;
+  op->l_starts.assign(static_cast<size_t>(n) + 1, 0);
+  op->l_rows.clear();
+  op->l_vals.clear();
+  op->l_rows.reserve(static_cast<size_t>(l.nonZeros()));
+  op->l_vals.reserve(static_cast<size_t>(l.nonZeros()));
+  op->l_inv_diag.assign(static_cast<size_t>(n), 0.0);
+  for (int j = 0; j < n; ++j) {
+    double diag = 0.0;
+    for (SparseMatrixD::InnerIterator it(l, j); it; ++it) {
+      if (it.index() == j) {
+        diag = it.value();
+      } else if (it.index() > j) {
+        op->l_rows.push_back(static_cast<int>(it.index()));
+        op->l_vals.push_back(it.value());
+      }
+    }
+    if (!(diag > 0.0) || !std::isfinite(diag)) {
+      return Status::Internal(fmt::format(
+          "eigen solver: Cholesky factor has a non-positive pivot {} at column {}", diag, j));
+    }
+    op->l_inv_diag[j] = 1.0 / diag;
+    op->l_starts[j + 1] = static_cast<int>(op->l_rows.size());
+  }
+  return Status::OK();
+}
+
+// x <- (L L^T)^-1 x for the n x B row-major block x.
+template <int B>
+void SolveBlockFixed(const ShiftedLaplacian& op, double* x) {
+  const int n = op.n;
+  const int* starts = op.l_starts.data();
+  const int* rows = op.l_rows.data();
+  const double* vals = op.l_vals.data();
+  for (int j = 0; j < n; ++j) {
+    double* xj = x + static_cast<size_t>(j) * B;
+    double t[B];
+    for (int c = 0; c < B; ++c) t[c] = xj[c] * op.l_inv_diag[j];
+    for (int c = 0; c < B; ++c) xj[c] = t[c];
+    for (int p = starts[j]; p < starts[j + 1]; ++p) {
+      double* xi = x + static_cast<size_t>(rows[p]) * B;
+      const double v = vals[p];
+      for (int c = 0; c < B; ++c) xi[c] -= v * t[c];
+    }
+  }
+  for (int j = n - 1; j >= 0; --j) {
+    double* xj = x + static_cast<size_t>(j) * B;
+    double s[B];
+    for (int c = 0; c < B; ++c) s[c] = xj[c];
+    for (int p = starts[j]; p < starts[j + 1]; ++p) {
+      const double* xi = x + static_cast<size_t>(rows[p]) * B;
+      const double v = vals[p];
+      for (int c = 0; c < B; ++c) s[c] -= v * xi[c];
+    }
+    for (int c = 0; c < B; ++c) xj[c] = s[c] * op.l_inv_diag[j];
+  }
+}
+
+void SolveBlockAny(const ShiftedLaplacian& op, double* x, int b) {
+  const int n = op.n;
+  for (int j = 0; j < n; ++j) {
+    double* xj = x + static_cast<size_t>(j) * b;
+    for (int c = 0; c < b; ++c) xj[c] *= op.l_inv_diag[j];
+    for (int p = op.l_starts[j]; p < op.l_starts[j + 1]; ++p) {
+      double* xi = x + static_cast<size_t>(op.l_rows[p]) * b;
+      for (int c = 0; c < b; ++c) xi[c] -= op.l_vals[p] * xj[c];
+    }
+  }
+  for (int j = n - 1; j >= 0; --j) {
+    double* xj = x + static_cast<size_t>(j) * b;
+    for (int p = op.l_starts[j]; p < op.l_starts[j + 1]; ++p) {
+      const double* xi = x + static_cast<size_t>(op.l_rows[p]) * b;
+      for (int c = 0; c < b; ++c) xj[c] -= op.l_vals[p] * xi[c];
+    }
+    for (int c = 0; c < b; ++c) xj[c] *= op.l_inv_diag[j];
+  }
+}
+
+void SolveBlock(const ShiftedLaplacian& op, double* x, int b) {
+  switch (b) {
+    case 1: SolveBlockFixed<1>(op, x); break;
+    case 2: SolveBlockFixed<2>(op, x); break;
+    case 4: SolveBlockFixed<4>(op, x); break;
+    case 8: SolveBlockFixed<8>(op, x); break;
+    default: SolveBlockAny(op, x, b); break;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Block Krylov-Schur.
+
+// c = v[:, from:dim]^T z, then z -= v[:, from:dim] c. Column by column, so that each basis
+// vector is streamed once per product and the skinny block stays in cache (a general matrix
+// product would first copy the whole basis into its packed layout).
+Eigen::MatrixXd ProjectOut(const Eigen::MatrixXd& v, int from, int dim, Eigen::MatrixXd& z) {
+  const int b = static_cast<int>(z.cols());
+  Eigen::MatrixXd c(dim - from, b);
+  for (int j = from; j < dim; ++j) {
+    for (int k = 0; k < b; ++k) c(j - from, k) = v.col(j).dot(z.col(k));
+  }
+  for (int j = from; j < dim; ++j) {
+    for (int k = 0; k < b; ++k) z.col(k) -= c(j - from, k) * v.col(j);
+  }
+  return c;
+}
+
+// Orthonormalises the n x b block z against basis columns [0, dim) of v and within itself,
+// writing the result to v's columns [dim, dim + b). coeff (dim x b) and r (b x b, upper
+// triangular) receive the coefficients: z_in = v[:, :dim] coeff + q r. In exact arithmetic z_in
+// has components only along columns [coupled_from, dim) (the block tridiagonal structure, or
+// everything right after a restart); the first Gram-Schmidt pass removes those, and full passes
+// against the whole basis follow, one always, another when a pass removed more than half of a
+// column, so that rounding-level components along every basis vector are removed as in CGS2.
+// A column that is dependent (rounding is all that is left of it) gets a zero diagonal in r and
+// is replaced by a random vector orthogonal to everything. False when no such vector exists.
+bool OrthonormaliseBlock(Eigen::MatrixXd& z, Eigen::MatrixXd& v, int dim, int coupled_from,
+                         Rng& rng, Eigen::MatrixXd* coeff, Eigen::MatrixXd* r) {
+  const int n = static_cast<int>(z.rows());
+  const int b = static_cast<int>(z.cols());
+  coeff->setZero(dim, b);
+  r->setZero(b, b);
+  const Eigen::VectorXd norm_in = z.colwise().norm().transpose();
+
+  if (dim > 0) {
+    Eigen::VectorXd before = norm_in;
+    for (int pass = 0; pass < 3; ++pass) {
+      const int from = pass == 0 ? coupled_from : 0;
+      const Eigen::MatrixXd c = ProjectOut(v, from, dim, z);
+      coeff->middleRows(from, dim - from) += c;
+      const Eigen::VectorXd after = z.colwise().norm().transpose();
+      if (pass >= 1) {
+        bool again = false;
+        for (int k = 0; k < b; ++k) again |= after[k] < 0.5 * before[k];
+        if (!again) break;
+      }
+      before = after;
+    }
+  }
+
+  for (int k = 0; k < b; ++k) {
+    auto col = z.col(k);
+    for (int pass = 0; pass < 2; ++pass) {
+      for (int i = 0; i < k; ++i) {
+        const double s = z.col(i).dot(col);
+        col -= s * z.col(i);
+        (*r)(i, k) += s;
+      }
+    }
+    const double norm = col.norm();
+    if (norm > kDependentFraction * norm_in[k] && norm > 0.0) {
+      (*r)(k, k) = norm;
+      col /= norm;
+      continue;
+    }
+    // Dependent: a fresh direction, orthogonal to the basis and to the block's earlier columns.
+    if (dim + k >= n) return false;
+    for (int i = 0; i < n; ++i) col[i] = rng.Normal();
+    for (int pass = 0; pass < 2; ++pass) {
+      if (dim > 0) col -= v.leftCols(dim) * (v.leftCols(dim).transpose() * col);
+      for (int i = 0; i < k; ++i) col -= z.col(i).dot(col) * z.col(i);
+    }
+    const double fresh = col.norm();
+    if (!(fresh > 0.0)) return false;
+    col /= fresh;
+  }
+  v.middleCols(dim, b) = z;
+  return true;
+}
+
+struct RitzPairs {
+  Eigen::MatrixXd vectors;  // n x count, new order, unit columns
+  Eigen::VectorXd values;   // Rayleigh quotients of L_sym
+  std::vector<double> residuals;
+};
+
+// Rayleigh quotients and residuals ||L_sym u - mu u|| of the columns of u (normalised here).
+RitzPairs EvaluatePairs(const ShiftedLaplacian& op, Eigen::MatrixXd u) {
+  for (int k = 0; k < u.cols(); ++k) u.col(k).normalize();
+  Eigen::MatrixXd lu = op.upper.selfadjointView<Eigen::Upper>() * u;
+  lu -= op.shift * u;
+  RitzPairs out;
+  out.values.resize(u.cols());
+  out.residuals.resize(static_cast<size_t>(u.cols()));
+  for (int k = 0; k < u.cols(); ++k) {
+    const double mu = u.col(k).dot(lu.col(k));
+    out.values[k] = mu;
+    out.residuals[static_cast<size_t>(k)] = (lu.col(k) - mu * u.col(k)).norm();
+  }
+  out.vectors = std::move(u);
+  return out;
+}
+
+struct LanczosOutcome {
+  RitzPairs pairs;
+  int iterations = 0;
+  int restarts = 0;
+  int basis_size = 0;
+};
+
+StatusOr<LanczosOutcome> RunBlockLanczos(const ShiftedLaplacian& op, int count,
+                                         const EigenSolverOptions& options) {
+  const int n = op.n;
+  const int b = options.block_size;
+  const int cap = std::min(n, std::max(options.max_basis_size, count + 2 * b));
+  // Ritz vectors kept at a restart: the wanted ones and half the spare room.
+  const int keep = count + (cap - 2 * b - count) / 2;
+  // ||L_sym + shift I|| <= 2 + shift turns a residual of the inverse into one of L_sym.
+  const double norm_bound = 2.0 + op.shift;
+
+  Rng rng(options.seed);
+  Eigen::MatrixXd v(n, cap), restart_band;
+  Eigen::MatrixXd h = Eigen::MatrixXd::Zero(cap, cap);  // Arnoldi columns: A V = V H + residual
+  Eigen::MatrixXd z(n, b), coeff, r;
+  Eigen::VectorXd theta;
+  Eigen::MatrixXd ritz;
+  std::vector<double> block(static_cast<size_t>(n) * b);
+
+  for (int i = 0; i < n; ++i) {
+    for (int c = 0; c < b; ++c) z(i, c) = rng.Normal();
+  }
+  if (!OrthonormaliseBlock(z, v, 0, 0, rng, &coeff, &r)) {
+    return Status::Internal("eigen solver: could not form a start block");
+  }
+  int dim = b;
+  int coupled_from = 0;  // the next expansion's exact coefficients start at this column
+  double bound_scale = 1.0;  // tightened when the explicit check disagrees with the estimate
+  LanczosOutcome outcome;
+  outcome.basis_size = cap;
+
+  while (true) {
+    if (outcome.iterations >= options.max_iterations) {
+      return Status::Internal(fmt::format(
+          "eigen solver: no convergence to tolerance {} within max_iterations = {} block steps",
+          options.tolerance, options.max_iterations));
+    }
+    // Expand the newest block: z = A v[:, a:a+b].
+    const int a = dim - b;
+    for (int i = 0; i < n; ++i) {
+      for (int c = 0; c < b; ++c) block[static_cast<size_t>(i) * b + c] = v(i, a + c);
+    }
+    SolveBlock(op, block.data(), b);
+    for (int i = 0; i < n; ++i) {
+      for (int c = 0; c < b; ++c) z(i, c) = block[static_cast<size_t>(i) * b + c];
+    }
+    ++outcome.iterations;
+    if (!OrthonormaliseBlock(z, v, dim, coupled_from, rng, &coeff, &r)) {
+      return Status::Internal("eigen solver: the Krylov basis exhausted the space");
+    }
+    coupled_from = a;
+    h.block(0, a, dim, b) = coeff;
+    h.block(dim, a, b, b) = r;
+    dim += b;
+
+    // Rayleigh-Ritz on the complete columns [0, k); their residuals live in rows [k, k + b),
+    // only in column block a.
+    const int k = dim - b;
+    if (k >= count) {
+      const Eigen::MatrixXd hs = 0.5 * (h.topLeftCorner(k, k) + h.topLeftCorner(k, k).transpose());
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(hs);
+      if (eig.info() != Eigen::Success) {
+        return Status::Internal("eigen solver: the projected eigenproblem did not converge");
+      }
+      theta = eig.eigenvalues();
+      ritz = eig.eigenvectors();
+      const Eigen::MatrixXd r_last = h.block(k, a, b, b);
+      // Ritz pair (theta, y = V s) of A = S^-1, S = L_sym + shift I: A y - theta y = q c with
+      // q = v[:, k:k+b], c = r_last s[a:a+b]; multiplying by S gives the residual of L_sym,
+      // (L_sym - mu) y = -S q c / theta with mu = 1 / theta - shift. Bounded cheaply by
+      // ||S|| ||c|| / theta; computed exactly (one product with S) once the bound is near.
+      const Eigen::MatrixXd c = r_last * ritz.block(a, k - count, b, count);
+      double worst_bound = 0.0;
+      for (int i = 0; i < count; ++i) {
+        const double t = theta[k - count + i];
+        worst_bound = t > 0.0 ? std::max(worst_bound, norm_bound * c.col(i).norm() / t)
+                              : std::numeric_limits<double>::infinity();
+      }
+      const double target = bound_scale * options.tolerance;
+      bool converged = worst_bound <= target;
+      if (!converged && worst_bound <= kExactResidualGate * target) {
+        const Eigen::MatrixXd sq = op.upper.selfadjointView<Eigen::Upper>() * v.middleCols(k, b);
+        const Eigen::MatrixXd gram = sq.transpose() * sq;
+        converged = true;
+        for (int i = 0; i < count && converged; ++i) {
+          const double t = theta[k - count + i];
+          const double squared = std::max(0.0, c.col(i).dot(gram * c.col(i)));
+          converged = std::sqrt(squared) / t <= target;
+        }
+      }
+      if (converged) {
+        RitzPairs pairs = EvaluatePairs(op, v.leftCols(k) * ritz.rightCols(count));
+        const double worst = *std::max_element(pairs.residuals.begin(), pairs.residuals.end());
+        if (worst <= options.tolerance) {
+          outcome.pairs = std::move(pairs);
+          return outcome;
+        }
+        bound_scale *= 0.1;
+      }
+
+      // Thick restart when the next block would not fit: keep the `keep` largest Ritz vectors
+      // and the newest block; the kept vectors' coupling to that block is r_last times their
+      // last-block rows.
+      if (dim + b > cap) {
+        const Eigen::MatrixXd kept = ritz.rightCols(keep);
+        // In place, a band of rows at a time: each row of the new basis depends on that row of
+        // the old one only.
+        for (int row = 0; row < n; row += kRestartRows) {
+          const int rows = std::min(kRestartRows, n - row);
+          restart_band.noalias() = v.block(row, 0, rows, k) * kept;
+          v.block(row, 0, rows, keep) = restart_band;
+        }
+        for (int c = 0; c < b; ++c) v.col(keep + c) = v.col(k + c);
+        h.setZero();
+        h.topLeftCorner(keep, keep).diagonal() = theta.tail(keep);
+        h.block(keep, 0, b, keep) = r_last * kept.middleRows(a, b);
+        dim = keep + b;
+        coupled_from = 0;
+        ++outcome.restarts;
+      }
+    }
+  }
+}
+
+// The dense path for graphs too small for the Krylov basis.
+StatusOr<RitzPairs> SolveDense(const ShiftedLaplacian& op, int count) {
+  const SparseMatrixD full = op.upper.selfadjointView<Eigen::Upper>();
+  Eigen::MatrixXd l = Eigen::MatrixXd(full);
+  l.diagonal().array() -= op.shift;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(l);
+  if (eig.info() != Eigen::Success) {
+    return Status::Internal("eigen solver: the dense eigenproblem did not converge");
+  }
+  return EvaluatePairs(op, eig.eigenvectors().leftCols(count));
+}
+
+// Sorts, fixes signs, maps to the caller's order and to generalized vectors.
+GeneralizedEigenResult Finish(const ShiftedLaplacian& op, RitzPairs pairs) {
+  const int n = op.n;
+  const int count = static_cast<int>(pairs.values.size());
+  std::vector<int> rank(static_cast<size_t>(count));
+  for (int k = 0; k < count; ++k) rank[k] = k;
+  std::stable_sort(rank.begin(), rank.end(),
+                   [&](int x, int y) { return pairs.values[x] < pairs.values[y]; });
+  GeneralizedEigenResult out;
+  out.eigenvalues.resize(count);
+  out.eigenvectors.resize(n, count);
+  out.summary.residuals.resize(static_cast<size_t>(count));
+  for (int k = 0; k < count; ++k) {
+    const int src = rank[k];
+    out.eigenvalues[k] = pairs.values[src];
+    out.summary.residuals[k] = pairs.residuals[src];
+    auto u = pairs.vectors.col(src);
+    Eigen::Index largest = 0;
+    double magnitude = -1.0;
+    for (int i = 0; i < n; ++i) {
+      const int o = op.old_of_new[i];
+      const double value = std::abs(u[i]) * op.inv_sqrt_degree[o];
+      // Ties go to the lowest node of the caller's order.
+      if (value > magnitude || (value == magnitude && o < largest)) {
+        magnitude = value;
+        largest = o;
+      }
+    }
+    const double sign = u[op.new_of_old[largest]] < 0.0 ? -1.0 : 1.0;
+    for (int o = 0; o < n; ++o) {
+      out.eigenvectors(o, k) = sign * u[op.new_of_old[o]] * op.inv_sqrt_degree[o];
+    }
+  }
+  out.summary.max_residual =
+      count > 0 ? *std::max_element(out.summary.residuals.begin(), out.summary.residuals.end())
+                : 0.0;
+  return out;
+}
+
+// The solver after input checks.
+StatusOr<GeneralizedEigenResult> SolveChecked(const SparseMatrixD& w, int count,
+                                              const EigenSolverOptions& options,
+                                              std::span<const int> order) {
+  const int n = static_cast<int>(w.rows());
+  ShiftedLaplacian op;
+  BuildShiftedLaplacian(w, order, options.shift, &op);
+  if (n < count + 2 * options.block_size) {
+    HS_ASSIGN_OR_RETURN(RitzPairs pairs, SolveDense(op, count));
+    GeneralizedEigenResult out = Finish(op, std::move(pairs));
+    out.summary.dense = true;
+    out.summary.block_size = options.block_size;
+    return out;
+  }
+  HS_RETURN_IF_ERROR(FactorShiftedLaplacian(&op));
+  HS_ASSIGN_OR_RETURN(LanczosOutcome lanczos, RunBlockLanczos(op, count, options));
+  GeneralizedEigenResult out = Finish(op, std::move(lanczos.pairs));
+  out.summary.iterations = lanczos.iterations;
+  out.summary.restarts = lanczos.restarts;
+  out.summary.operator_applications = lanczos.iterations * options.block_size;
+  out.summary.basis_size = lanczos.basis_size;
+  out.summary.block_size = options.block_size;
+  out.summary.factor_nonzeros = static_cast<int64_t>(op.l_vals.size()) + n;
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Oriented gradients.
+
+// Sampled Gaussian (sum 1) and its derivative g'(t) = -t / sigma^2 g(t), taps -reach..reach.
+void GaussianTaps(double sigma, std::vector<double>* g, std::vector<double>* dg) {
+  const int reach = std::max(1, static_cast<int>(std::ceil(3.0 * sigma)));
+  g->resize(2 * reach + 1);
+  dg->resize(2 * reach + 1);
+  double sum = 0.0;
+  for (int t = -reach; t <= reach; ++t) {
+    (*g)[t + reach] = std::exp(-0.5 * t * t / (sigma * sigma));
+    sum += (*g)[t + reach];
+  }
+  for (int t = -reach; t <= reach; ++t) {
+    (*g)[t + reach] /= sum;
+    (*dg)[t + reach] = -t / (sigma * sigma) * (*g)[t + reach];
+  }
+}
+
+// out(x, y) = sum_t taps[t] in(x + t, y), borders replicated.
+void CorrelateRows(const std::vector<double>& in, int width, int height,
+                   const std::vector<double>& taps, std::vector<double>* out) {
+  const int reach = static_cast<int>(taps.size() / 2);
+  out->resize(in.size());
+  std::vector<double> padded(static_cast<size_t>(width + 2 * reach));
+  for (int y = 0; y < height; ++y) {
+    const double* row = in.data() + static_cast<size_t>(y) * width;
+    for (int x = -reach; x < width + reach; ++x) padded[x + reach] = row[std::clamp(x, 0, width - 1)];
+    double* dst = out->data() + static_cast<size_t>(y) * width;
+    for (int x = 0; x < width; ++x) {
+      double s = 0.0;
+      for (int t = 0; t <= 2 * reach; ++t) s += taps[t] * padded[x + t];
+      dst[x] = s;
+    }
+  }
+}
+
+// out(x, y) = sum_t taps[t] in(x, y + t), borders replicated.
+void CorrelateColumns(const std::vector<double>& in, int width, int height,
+                      const std::vector<double>& taps, std::vector<double>* out) {
+  const int reach = static_cast<int>(taps.size() / 2);
+  out->assign(in.size(), 0.0);
+  for (int y = 0; y < height; ++y) {
+    double* dst = out->data() + static_cast<size_t>(y) * width;
+    for (int t = -reach; t <= reach; ++t) {
+      const double* src = in.data() + static_cast<size_t>(std::clamp(y + t, 0, height - 1)) * width;
+      const double tap = taps[t + reach];
+      for (int x = 0; x < width; ++x) dst[x] += tap * src[x];
+    }
+  }
+}
+
+// sPb per orientation from eigenpairs 1..count-1 of `eig` (grid width x height).
+std::vector<cv::Mat> OrientedGradients(const GeneralizedEigenResult& eig, int width, int height,
+                                       const SpectralOptions& options) {
+  const int n = width * height;
+  const int count = static_cast<int>(eig.eigenvalues.size());
+  std::vector<double> g, dg;
+  GaussianTaps(options.derivative_sigma, &g, &dg);
+  const int num_o = options.num_orientations;
+  std::vector<double> sin_o(num_o), cos_o(num_o);
+  for (int o = 0; o < num_o; ++o) {
+    const double theta = o * std::numbers::pi / num_o;
+    sin_o[o] = std::sin(theta);
+    cos_o[o] = std::cos(theta);
+  }
+  // B: the largest response of the steered 2D kernel to an image in [0, 1] is the sum of its
+  // positive taps (it sums to 0, so that equals the sum of its negative ones).
+  double bound = 0.0;
+  const int taps = static_cast<int>(g.size());
+  for (int o = 0; o < num_o; ++o) {
+    double positive = 0.0;
+    for (int ty = 0; ty < taps; ++ty) {
+      for (int tx = 0; tx < taps; ++tx) {
+        positive += std::max(0.0, sin_o[o] * dg[tx] * g[ty] + cos_o[o] * g[tx] * dg[ty]);
+      }
+    }
+    bound = std::max(bound, positive);
+  }
+
+  std::vector<std::vector<double>> acc(num_o, std::vector<double>(static_cast<size_t>(n), 0.0));
+  std::vector<double> vec(static_cast<size_t>(n)), smooth, gx, gy;
+  double weight_sum = 0.0;
+  for (int k = 1; k < count; ++k) {
+    const double weight = 1.0 / std::sqrt(std::max(eig.eigenvalues[k], kMinWeightEigenvalue));
+    weight_sum += weight;
+    const auto column = eig.eigenvectors.col(k);
+    const double lo = column.minCoeff(), hi = column.maxCoeff();
+    if (!(hi > lo)) continue;
+    // Rescaling to [0, 1] only scales the gradients (the offset does not differentiate).
+    const double scale = weight / (hi - lo);
+    for (int i = 0; i < n; ++i) vec[i] = column[i];
+    CorrelateColumns(vec, width, height, g, &smooth);
+    CorrelateRows(smooth, width, height, dg, &gx);
+    CorrelateRows(vec, width, height, g, &smooth);
+    CorrelateColumns(smooth, width, height, dg, &gy);
+    for (int o = 0; o < num_o; ++o) {
+      double* a = acc[o].data();
+      const double s = sin_o[o], c = cos_o[o];
+      for (int i = 0; i < n; ++i) a[i] += scale * std::abs(s * gx[i] + c * gy[i]);
+    }
+  }
+  const double normaliser = 1.0 / (bound * weight_sum);
+  std::vector<cv::Mat> responses;
+  for (int o = 0; o < num_o; ++o) {
+    cv::Mat image(height, width, CV_32FC1);
+    for (int y = 0; y < height; ++y) {
+      float* row = image.ptr<float>(y);
+      const double* a = acc[o].data() + static_cast<size_t>(y) * width;
+      for (int x = 0; x < width; ++x) {
+        row[x] = static_cast<float>(std::min(1.0, a[x] * normaliser));
+      }
+    }
+    responses.push_back(image);
+  }
+  return responses;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Public functions.
+
+Status AffinityOptions::Check() const {
+  if (!(radius >= 1.0 && radius <= 8.0)) {
+    return Status::InvalidArgument(fmt::format("radius: {}, want grid pixels in [1, 8]", radius));
+  }
+  if (!(rho > 0.0 && rho <= 100.0)) {
+    return Status::InvalidArgument(fmt::format("rho: {}, want a scale in (0, 100]", rho));
+  }
+  return Status::OK();
+}
+
+StatusOr<Eigen::SparseMatrix<double>> InterveningContourAffinity(const cv::Mat& edge_strength,
+                                                                 const AffinityOptions& options) {
+  HS_RETURN_IF_ERROR(options.Check());
+  HS_RETURN_IF_ERROR(CheckEdgeStrength(edge_strength));
+  return BuildAffinity(edge_strength, options);
+}
+
+StatusOr<std::vector<int>> GridNestedDissectionOrder(int width, int height, double radius) {
+  if (width < 1 || height < 1) {
+    return Status::InvalidArgument(
+        fmt::format("width, height: {} x {}, want at least 1 x 1", width, height));
+  }
+  if (!(radius >= 1.0 && radius <= 8.0)) {
+    return Status::InvalidArgument(fmt::format("radius: {}, want grid pixels in [1, 8]", radius));
+  }
+  std::vector<int> order;
+  order.reserve(static_cast<size_t>(width) * height);
+  Dissect(width, static_cast<int>(std::floor(radius)), 0, width, 0, height, &order);
+  return order;
+}
+
+Status EigenSolverOptions::Check() const {
+  if (!(tolerance >= 1e-13 && tolerance <= 1e-1)) {
+    return Status::InvalidArgument(
+        fmt::format("tolerance: {}, want a residual in [1e-13, 1e-1]", tolerance));
+  }
+  if (max_iterations < 1) {
+    return Status::InvalidArgument(
+        fmt::format("max_iterations: {}, want a count >= 1", max_iterations));
+  }
+  if (block_size < 1 || block_size > 16) {
+    return Status::InvalidArgument(fmt::format("block_size: {}, want [1, 16]", block_size));
+  }
+  if (max_basis_size < 3 * block_size) {
+    return Status::InvalidArgument(fmt::format(
+        "max_basis_size: {}, want at least 3 * block_size = {}", max_basis_size, 3 * block_size));
+  }
+  if (!(shift > 0.0 && shift <= 1e-2)) {
+    return Status::InvalidArgument(fmt::format("shift: {}, want (0, 1e-2]", shift));
+  }
+  return Status::OK();
+}
+
+StatusOr<GeneralizedEigenResult> SmallestGeneralizedEigenvectors(
+    const Eigen::SparseMatrix<double>& w, int count, const EigenSolverOptions& options,
+    std::span<const int> elimination_order) {
+  HS_RETURN_IF_ERROR(options.Check());
+  if (w.rows() != w.cols() || w.rows() < 1) {
+    return Status::InvalidArgument(
+        fmt::format("w: {} x {}, want a non-empty square matrix", w.rows(), w.cols()));
+  }
+  if (w.rows() > std::numeric_limits<int>::max() / 2) {
+    return Status::InvalidArgument(fmt::format("w: {} nodes is too many", w.rows()));
+  }
+  const int n = static_cast<int>(w.rows());
+  if (count < 1 || count > n) {
+    return Status::InvalidArgument(fmt::format("count: {}, want [1, {}] (the nodes of w)", count, n));
+  }
+  for (int j = 0; j < n; ++j) {
+    for (SparseMatrixD::InnerIterator it(w, j); it; ++it) {
+      if (!(it.value() >= 0.0) || !std::isfinite(it.value())) {
+        return Status::InvalidArgument(fmt::format(
+            "w: entry ({}, {}) = {}, want finite and >= 0", it.index(), j, it.value()));
+      }
+    }
+  }
+  const SparseMatrixD transposed = w.transpose();
+  const SparseMatrixD difference = w - transposed;
+  for (int j = 0; j < n; ++j) {
+    for (SparseMatrixD::InnerIterator it(difference, j); it; ++it) {
+      if (it.value() != 0.0) {
+        return Status::InvalidArgument(fmt::format(
+            "w: not symmetric: entries ({0}, {1}) and ({1}, {0}) differ", it.index(), j));
+      }
+    }
+  }
+  if (!elimination_order.empty()) {
+    if (elimination_order.size() != static_cast<size_t>(n)) {
+      return Status::InvalidArgument(fmt::format(
+          "elimination_order: {} entries, want 0 or {}", elimination_order.size(), n));
+    }
+    std::vector<char> seen(static_cast<size_t>(n), 0);
+    for (const int i : elimination_order) {
+      if (i < 0 || i >= n || seen[i]) {
+        return Status::InvalidArgument(
+            fmt::format("elimination_order: {} is out of range or repeated", i));
+      }
+      seen[i] = 1;
+    }
+    return SolveChecked(w, count, options, elimination_order);
+  }
+  // AMD on the symmetric pattern. Eigen's orderings return the inverse permutation (position k
+  // holds the node eliminated k-th), which is an elimination order as SolveChecked takes it.
+  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> amd_order;
+  Eigen::AMDOrdering<int> amd;
+  amd(w, amd_order);
+  const std::vector<int> order(amd_order.indices().data(), amd_order.indices().data() + n);
+  return SolveChecked(w, count, options, order);
+}
+
+Status SpectralOptions::Check() const {
+  if (num_vectors < 1 || num_vectors > 128) {
+    return Status::InvalidArgument(fmt::format("num_vectors: {}, want [1, 128]", num_vectors));
+  }
+  if (num_orientations < 1 || num_orientations > 32) {
+    return Status::InvalidArgument(
+        fmt::format("num_orientations: {}, want [1, 32]", num_orientations));
+  }
+  if (!(derivative_sigma >= 0.5 && derivative_sigma <= 8.0)) {
+    return Status::InvalidArgument(fmt::format(
+        "derivative_sigma: {}, want grid pixels in [0.5, 8]", derivative_sigma));
+  }
+  if (Status s = affinity.Check(); !s.ok()) return Status::InvalidArgument("affinity." + s.message());
+  if (Status s = solver.Check(); !s.ok()) return Status::InvalidArgument("solver." + s.message());
+  return Status::OK();
+}
+
+StatusOr<SpectralBoundaries> ComputeSpectralBoundaries(const cv::Mat& edge_strength,
+                                                       const SpectralOptions& options) {
+  HS_RETURN_IF_ERROR(options.Check());
+  HS_RETURN_IF_ERROR(CheckEdgeStrength(edge_strength));
+  const int width = edge_strength.cols, height = edge_strength.rows;
+  const int n = width * height;
+  const int count = options.num_vectors + 1;
+  if (count > n) {
+    return Status::InvalidArgument(fmt::format(
+        "num_vectors: {} (+1 constant vector) exceeds the {} pixels of edge_strength",
+        options.num_vectors, n));
+  }
+  const SparseMatrixD w = BuildAffinity(edge_strength, options.affinity);
+  HS_ASSIGN_OR_RETURN(const std::vector<int> order,
+                      GridNestedDissectionOrder(width, height, options.affinity.radius));
+  HS_ASSIGN_OR_RETURN(GeneralizedEigenResult eig,
+                      SolveChecked(w, count, options.solver, order));
+
+  SpectralBoundaries out;
+  out.solver = eig.summary;
+  out.eigenvalues.assign(eig.eigenvalues.data(), eig.eigenvalues.data() + count);
+  for (int k = 0; k < count; ++k) {
+    cv::Mat image(height, width, CV_32FC1);
+    for (int y = 0; y < height; ++y) {
+      float* row = image.ptr<float>(y);
+      for (int x = 0; x < width; ++x) row[x] = static_cast<float>(eig.eigenvectors(y * width + x, k));
+    }
+    out.eigenvectors.push_back(image);
+  }
+
+  out.responses = OrientedGradients(eig, width, height, options);
+  return out;
+}
+
+}  // namespace hs

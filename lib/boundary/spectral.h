@@ -1,0 +1,208 @@
+// The global boundary cue sPb of gPb (Arbelaez, Maire, Fowlkes, Malik, "Contour Detection and
+// Hierarchical Image Segmentation", PAMI 2011, section 3.2): boundaries read off the smallest
+// eigenvectors of a pixel-affinity graph, which mark where a normalised cut would split the
+// image. The input is a boundary-strength map E (the combined local cue mPb) on a coarse grid.
+//
+//  1. Affinity by intervening contour (InterveningContourAffinity): pixels i != j closer than
+//     `radius` are joined with W_ij = exp(-max_{p on segment ij} E(p) / rho); all other pairs,
+//     and the diagonal, are 0. "On the segment" means every pixel whose closed unit square the
+//     straight segment between the two pixel centres touches (the segment's supercover,
+//     endpoints included); a segment through a pixel corner takes all pixels at that corner, so
+//     an 8-connected one-pixel-wide contour cannot be crossed diagonally. The pixel lists are
+//     precomputed per offset. W is exactly symmetric (each pair is evaluated once).
+//
+//  2. Eigenvectors (SmallestGeneralizedEigenvectors): the `count` smallest solutions of
+//     (D - W) v = lambda D v, D_ii = sum_j W_ij, through the symmetric normalised Laplacian
+//     L_sym = I - D^-1/2 W D^-1/2 (v = D^-1/2 u). Shift-invert block Lanczos: L_sym + shift * I
+//     (shift > 0 tiny, so the matrix is positive definite while the wanted eigenvalues keep their
+//     relative gaps) is factored once by sparse Cholesky, and a block Krylov space of its inverse
+//     is built with full reorthogonalisation (classical Gram-Schmidt, repeated while a pass
+//     cancels more than half a vector), thick-restarted (Krylov-Schur) when the basis is full,
+//     until every wanted Ritz pair's residual ||L_sym u - mu u|| (||u|| = 1) is below
+//     `tolerance`, checked on the explicitly formed vectors. Blocks make repeated eigenvalues
+//     (flat regions on a rectangular grid have them) no harder than distinct ones and let each
+//     triangular solve serve a whole block. Results: eigenvalues ascending, the first ~0 with
+//     v constant on a connected graph; v^T D v = 1; each vector's largest-magnitude entry is
+//     positive (fixing the sign makes the output reproducible).
+//     Isolated nodes: a degree below 1e-12 times the largest degree (0 for a node without edges)
+//     is raised to that floor, in both D - W and D. An isolated node then has eigenvalue 1 with
+//     its own unit vector, so it never takes one of the smallest eigenvectors, and L_sym stays
+//     positive semi-definite. (Without the floor D - W and D would share a null vector.)
+//     Graphs too small to hold the Krylov basis (fewer than count + 2 * block_size nodes) are
+//     solved densely.
+//     The factorisation is Eigen's SimplicialLLT (MPL2). SuiteSparse/CHOLMOD is not used: Debian
+//     builds libcholmod with its GPL modules, and this project links no GPL code. The fill-reducing
+//     order is Eigen's AMD unless the caller gives one; on a grid, GridNestedDissectionOrder gives
+//     a nested dissection with straight separators, which fills about as little as AMD and costs
+//     nothing to compute (AMD's analysis costs as much as a third of the factorisation here).
+//
+//  3. Oriented gradients (ComputeSpectralBoundaries): eigenvectors 2..num_vectors + 1 (the
+//     constant first one is skipped; gPb uses 16 of 17), each reshaped to the grid and rescaled
+//     to [0, 1] by its own minimum and maximum as gPb does, are differentiated across each
+//     orientation with a Gaussian derivative filter of `derivative_sigma` (steered exactly from
+//     the x and y derivatives of an isotropic Gaussian; borders replicate), and
+//         sPb_theta(p) = sum_k (1 / sqrt(lambda_k)) |d/dn_theta v_k(p)|  /  (B * sum_k 1/sqrt(lambda_k))
+//     where B is the largest response the discrete filter can give to any image with values in
+//     [0, 1] (the sum of its positive taps, largest over the orientations used). So sPb is in
+//     [0, 1] by construction, with no per-image maximum: 1 would mean every eigenvector steps
+//     from its minimum to its maximum right at p, a uniform region gives ~0, and maps of
+//     different images stay comparable. Eigenvalues below 1e-12 are taken as 1e-12 in the
+//     weights (exactly separate components would otherwise get an infinite weight).
+//
+// Conventions. Images are CV_32FC1 grids, x right (columns), y down (rows); pixel (x, y) is node
+// y * width + x. The edge map holds values in [0, 1]. Angles follow lib/boundary/oriented_gradient.h:
+// theta is the orientation of the EDGE, counter-clockwise on screen from the +x axis, the edge
+// running along (cos theta, -sin theta) in (x, y); orientation o of num_orientations has
+// theta_o = o * pi / num_orientations, so o = 0 is a horizontal edge and o = num_orientations / 2
+// a vertical one (theta = pi/2). The derivative is taken along the edge's normal
+// (sin theta, cos theta). Radii and sigmas are in grid pixels. All outputs have the input's size.
+//
+// Cost, one core of the project's VM, default options, a synthetic scene edge map (see the
+// report in tests/boundary/spectral_test.cc for how it is made):
+//   160x120:  affinity ~2 ms, ordering + Laplacian ~3 ms, factorisation ~40 ms,
+//             Lanczos ~50 ms, gradients ~6 ms.
+//   320x240:  affinity ~8 ms, ordering + Laplacian ~12 ms, factorisation ~250 ms,
+//             Lanczos ~250 ms, gradients ~25 ms.
+// The factorisation is the limit on radius: its work grows like radius^3 to radius^4 (a
+// separator of a radius-r graph is r pixels wide): at 160x120 the factor takes about 45 M
+// multiply-adds at radius 1.5, 300 M at radius 2 and 940 M at radius 3.
+//
+// Determinism: no threads, a seeded start block; the same input and options give bit-identical
+// output. Thread-safety: every function is reentrant (per-call state only) and safe to call
+// concurrently.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <opencv2/core.hpp>
+
+#include "lib/core/status.h"
+
+namespace hs {
+
+struct AffinityOptions {
+  // Pixels closer than this (Euclidean distance between centres, <=) are joined. Grid pixels,
+  // in [1, 8]. Default 1.5: the 8-neighbourhood. gPb's radius 5 at full resolution (481x321)
+  // is about 1% of the image width, which is 1.6 pixels of a 160x120 grid; and the
+  // factorisation's cost climbs steeply with the radius (see the cost note above).
+  double radius = 1.5;
+  // Contour scale of W = exp(-max E / rho). Unitless (E's units), in (0, 100]. Default 0.1, as
+  // gPb: a full-strength contour (E = 1) cuts a link to exp(-10) = 4.5e-5.
+  double rho = 0.1;
+
+  // OK, or InvalidArgument naming the first field out of range.
+  Status Check() const;
+};
+
+// The intervening-contour affinity W of `edge_strength` (CV_32FC1, non-empty, every value finite
+// and in [0, 1]): n x n, n = rows * cols, column-major, compressed, sorted, exactly symmetric,
+// no diagonal entries. InvalidArgument on a bad image or options.
+StatusOr<Eigen::SparseMatrix<double>> InterveningContourAffinity(const cv::Mat& edge_strength,
+                                                                 const AffinityOptions& options = {});
+
+// A nested-dissection elimination order for a width x height grid graph whose edges join pixels
+// within Euclidean distance `radius` (so no edge spans more than floor(radius) rows or columns):
+// node indices y * width + x in the order to eliminate them (the order's k-th entry is the node
+// eliminated k-th). Each region is split across its longer side by a separator floor(radius)
+// pixels wide, the two halves ordered first, recursively, down to regions of at most 16 nodes.
+// InvalidArgument when width or height is below 1 or radius outside [1, 8].
+StatusOr<std::vector<int>> GridNestedDissectionOrder(int width, int height, double radius);
+
+struct EigenSolverOptions {
+  // Stop when every wanted pair has ||L_sym u - mu u|| <= tolerance, ||u|| = 1 (L_sym's
+  // eigenvalues lie in [0, 2]). Unitless, in [1e-13, 1e-1]. Default 1e-6: the eigenvector error
+  // is about residual / gap, and the smallest eigenvalues of a 160x120 image graph are 1e-6 to
+  // 1e-2 apart, so mixing stays within near-degenerate groups, which sPb does not see.
+  double tolerance = 1e-6;
+  // Most block Lanczos steps (each applies the factored inverse to one block). Reaching it is
+  // an Internal error. Count, >= 1. Default 200 (a 160x120 image graph needs ~15-30).
+  int max_iterations = 200;
+  // Vectors per block. Count, in [1, 16]. Default 4: the block solve streams the factor once per
+  // block, so larger blocks cost less per vector, but a block Krylov space needs more vectors
+  // than a single-vector one for the same accuracy; 4 is the fastest at 160x120.
+  int block_size = 4;
+  // Krylov basis vectors held before a thick restart; raised to count + 2 * block_size when
+  // smaller, capped at the node count. Count, >= 3 * block_size. Default 48: about 2.5x the
+  // 17 vectors sPb wants, the usual Krylov-Schur proportion; larger bases cost
+  // reorthogonalisation (quadratic in the basis size) faster than they save steps.
+  int max_basis_size = 48;
+  // L_sym + shift * I is factored (the shift-invert pole is -shift). Unitless, in (0, 1e-2].
+  // Default 1e-8: well below the wanted eigenvalues (>= ~1e-7 even for small regions walled by
+  // full-strength contours at rho = 0.1), so their relative gaps are unchanged, and well above
+  // the factorisation's rounding (~1e-13), so the factor is safely positive definite.
+  double shift = 1e-8;
+  // Seed of the start block (standard normal entries from hs::Rng). Default 1.
+  uint64_t seed = 1;
+
+  // OK, or InvalidArgument naming the first field out of range.
+  Status Check() const;
+};
+
+struct EigenSolverSummary {
+  // ||L_sym u_k - lambda_k u_k|| of each returned pair, recomputed from the returned vectors;
+  // ascending eigenvalue order.
+  std::vector<double> residuals;
+  double max_residual = 0.0;
+  int iterations = 0;            // block Lanczos steps (0 when solved densely)
+  int restarts = 0;              // thick restarts
+  int operator_applications = 0; // single-vector applications of the inverse
+  int basis_size = 0;            // Krylov basis capacity used
+  int block_size = 0;
+  int64_t factor_nonzeros = 0;   // entries of the Cholesky factor (0 when solved densely)
+  bool dense = false;            // true when the graph was small enough to solve densely
+};
+
+struct GeneralizedEigenResult {
+  Eigen::VectorXd eigenvalues;   // count, ascending; the Rayleigh quotients of the vectors
+  Eigen::MatrixXd eigenvectors;  // n x count; column k solves (D - W) v = lambda_k D v, v^T D v = 1
+  EigenSolverSummary summary;
+};
+
+// The `count` smallest generalized eigenpairs of (D - W, D), D = diag(row sums of w) with the
+// isolated-node floor described above. `w`: square, symmetric (exactly), entries finite and
+// >= 0 (diagonal entries are self-loops: they add to D and to W alike). `elimination_order`:
+// empty (AMD) or a permutation of 0..n-1 giving the node eliminated k-th at k.
+// Errors: InvalidArgument naming w, count (in [1, n]), elimination_order or the option field;
+// Internal when the factorisation fails or the iteration does not converge in max_iterations.
+StatusOr<GeneralizedEigenResult> SmallestGeneralizedEigenvectors(
+    const Eigen::SparseMatrix<double>& w, int count, const EigenSolverOptions& options = {},
+    std::span<const int> elimination_order = {});
+
+struct SpectralOptions {
+  // Non-constant eigenvectors used; num_vectors + 1 are computed (the first, constant one is
+  // skipped). Count, in [1, 128]. Default 16, as gPb (17 computed).
+  int num_vectors = 16;
+  // Orientations over [0, pi), theta_o = o * pi / num_orientations. Count, in [1, 32]. Default 8.
+  int num_orientations = 8;
+  // Standard deviation of the Gaussian whose derivatives differentiate the eigenvectors; taps
+  // reach ceil(3 sigma). Grid pixels, in [0.5, 8]. Default 1, gPb's value (there on the
+  // full-size eigenvectors, which are smooth at that scale as these are on the grid).
+  double derivative_sigma = 1.0;
+  AffinityOptions affinity;
+  EigenSolverOptions solver;
+
+  // OK, or InvalidArgument naming the first field out of range ("affinity.rho: ...").
+  Status Check() const;
+};
+
+struct SpectralBoundaries {
+  // responses[o]: sPb at theta_o, CV_32FC1 of the input size, in [0, 1].
+  std::vector<cv::Mat> responses;
+  // All num_vectors + 1 computed eigenpairs, ascending, the first (skipped) one included:
+  // eigenvectors[k] is v_k reshaped to the grid (CV_32FC1, v^T D v = 1).
+  std::vector<double> eigenvalues;
+  std::vector<cv::Mat> eigenvectors;
+  EigenSolverSummary solver;
+};
+
+// sPb of `edge_strength` (CV_32FC1, non-empty, finite, in [0, 1], at least num_vectors + 1
+// pixels). The grid elimination order is GridNestedDissectionOrder's. Errors: InvalidArgument
+// naming edge_strength or the option field; Internal from the eigen-solver.
+StatusOr<SpectralBoundaries> ComputeSpectralBoundaries(const cv::Mat& edge_strength,
+                                                       const SpectralOptions& options = {});
+
+}  // namespace hs

@@ -1,0 +1,144 @@
+// The boundary stages end to end on synthetic frames: samples, a learned model, maps; their
+// evaluation; cache hits on a rerun; results independent of the thread count.
+#include <gtest/gtest.h>
+
+#include "lib/core/proto_text.h"
+#include "lib/pipeline/boundary_stage.h"
+#include "lib/pipeline/dataset_stage.h"
+#include "lib/pipeline/evaluate.h"
+#include "lib/pipeline/frame_data.h"
+#include "lib/pipeline/synth_job.h"
+#include "tests/store/test_util.h"
+
+namespace hs {
+namespace {
+
+const std::string kRepo = HS_SOURCE_DIR;
+
+class BoundaryStageTest : public testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new testing_util::TempDir;
+    holiscene::SynthConfig synth;
+    ASSERT_TRUE(ParseTextProtoFile(kRepo + "/configs/synth/demo.pbtxt", &synth).ok());
+    synth.set_frames(6);
+    synth.set_train_frames(3);
+    SynthJobOptions options;
+    options.threads = 2;
+    ASSERT_TRUE(WriteSynthDataset(synth, dir_->Sub("synth"), options).ok());
+  }
+  static void TearDownTestSuite() { delete dir_; }
+
+  holiscene::ExperimentConfig Experiment() const {
+    holiscene::ExperimentConfig e;
+    e.mutable_dataset()->set_source(holiscene::DatasetConfig::NYUV2);
+    e.mutable_dataset()->set_path(dir_->Sub("synth") + "/nyu_depth_v2_labeled.mat");
+    e.mutable_boundaries()->set_train_frames(3);
+    e.mutable_boundaries()->set_samples_per_frame(400);
+    e.mutable_eval()->set_split("test");
+    return e;
+  }
+
+  static testing_util::TempDir* dir_;
+};
+testing_util::TempDir* BoundaryStageTest::dir_ = nullptr;
+
+StatusOr<StageRunSummary> RunAll(ArtifactStore& store, const holiscene::ExperimentConfig& e,
+                                 int threads) {
+  StageContext context;
+  context.store = &store;
+  context.experiment = &e;
+  context.experiment_dir = "/";
+  context.runner.progress = Progress::Mode::kSilent;
+  context.runner.threads = threads;
+  HS_RETURN_IF_ERROR(RunDatasetStage(store, e, "/", context.runner).status());
+  return RunBoundaryStages(context);
+}
+
+TEST_F(BoundaryStageTest, LearnsWeightsStoresMapsAndBeatsTheBaselines) {
+  const holiscene::ExperimentConfig e = Experiment();
+  auto store = ArtifactStore::Open(dir_->Sub("cache"));
+  ASSERT_TRUE(store.ok());
+  auto run = RunAll(**store, e, 2);
+  ASSERT_TRUE(run.ok()) << run.status().ToString();
+  EXPECT_FALSE(run->cache_hit);
+  EXPECT_EQ(run->computed, 6);
+
+  StageContext context;
+  context.store = store->get();
+  context.experiment = &e;
+  context.experiment_dir = "/";
+  auto model_key = BoundaryModelStageKey(context);
+  ASSERT_TRUE(model_key.ok());
+  holiscene::BoundaryModel model;
+  ASSERT_TRUE((*store)->Get(model_key->ItemKey("@model"), &model).ok());
+  EXPECT_EQ(model.train_frames_size(), 3);
+  for (const auto* w : {&model.rgb(), &model.depth()}) {
+    EXPECT_TRUE(w->learned());
+    EXPECT_EQ(w->weights_size(), w->cues_size());
+    EXPECT_EQ(w->samples(), 3 * 2 * 400);
+  }
+  // Some cue of each modality must carry evidence of boundaries.
+  for (const auto* w : {&model.rgb(), &model.depth()})
+    EXPECT_GT(*std::max_element(w->weights().begin(), w->weights().end()), 0.5);
+
+  auto maps_key = BoundariesStageKey(context);
+  ASSERT_TRUE(maps_key.ok());
+  auto items = ListStageItems(**store, *maps_key);
+  ASSERT_TRUE(items.ok());
+  ASSERT_EQ(items->size(), 6u);
+  holiscene::BoundaryMaps maps;
+  ASSERT_TRUE((*store)->Get(maps_key->ItemKey(items->front()), &maps).ok());
+  EXPECT_EQ(maps.width(), 320);
+  EXPECT_EQ(maps.height(), 240);
+  auto decoded = DecodeBoundaryMaps(maps, items->front());
+  ASSERT_TRUE(decoded.ok()) << decoded.status().ToString();
+  EXPECT_EQ(decoded->rgbd.size(), cv::Size(320, 240));
+
+  auto eval = EvaluateBoundaries(context);
+  ASSERT_TRUE(eval.ok()) << eval.status().ToString();
+  EXPECT_EQ(eval->frames, 3);
+  EXPECT_EQ(eval->truth, "instances+depth");
+  std::map<std::string, BoundaryScores> s(eval->scores.begin(), eval->scores.end());
+  ASSERT_EQ(s.size(), 5u);
+  for (const auto& [name, score] : s) {
+    EXPECT_GT(score.ods_f, 0.1) << name;
+    EXPECT_LE(score.ods_f, 1.0) << name;
+  }
+  // The combined detector beats the baselines by a clear margin on these frames (measured
+  // margins are large, see the boundaries figures in make demo; 0.02 guards against noise).
+  EXPECT_GT(s["rgbd"].ods_f, s["canny"].ods_f + 0.02);
+  EXPECT_GT(s["rgbd"].ods_f, s["sobel"].ods_f + 0.02);
+
+  // A rerun is a cache hit of every stage.
+  auto again = RunAll(**store, e, 2);
+  ASSERT_TRUE(again.ok());
+  EXPECT_TRUE(again->cache_hit);
+}
+
+TEST_F(BoundaryStageTest, MapsDoNotDependOnTheThreadCount) {
+  holiscene::ExperimentConfig e = Experiment();
+  e.mutable_boundaries()->set_train_frames(1);
+  auto one = ArtifactStore::Open(dir_->Sub("one"));
+  auto two = ArtifactStore::Open(dir_->Sub("two"));
+  ASSERT_TRUE(one.ok() && two.ok());
+  ASSERT_TRUE(RunAll(**one, e, 1).ok());
+  ASSERT_TRUE(RunAll(**two, e, 2).ok());
+  StageContext context;
+  context.store = one->get();
+  context.experiment = &e;
+  context.experiment_dir = "/";
+  auto key = BoundariesStageKey(context);
+  ASSERT_TRUE(key.ok());
+  auto items = ListStageItems(**one, *key);
+  ASSERT_TRUE(items.ok());
+  for (const std::string& item : *items) {
+    holiscene::BoundaryMaps a, b;
+    ASSERT_TRUE((*one)->Get(key->ItemKey(item), &a).ok());
+    ASSERT_TRUE((*two)->Get(key->ItemKey(item), &b).ok());
+    EXPECT_EQ(a.SerializeAsString(), b.SerializeAsString()) << item;
+  }
+}
+
+}  // namespace
+}  // namespace hs
