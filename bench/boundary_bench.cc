@@ -48,7 +48,10 @@ void BM_RgbLocalCues(benchmark::State& state) {
   hs::GpbOptions options;
   options.num_eigenvectors = 0;
   hs::GpbTimings t;
-  for (auto _ : state) benchmark::DoNotOptimize(hs::ComputeRgbCues(Frame().rgb, options, &t));
+  auto ws = hs::NewGpbWorkspace();
+  hs::BoundaryCues cues;
+  for (auto _ : state)
+    benchmark::DoNotOptimize(hs::ComputeRgbCues(Frame().rgb, options, *ws, &cues, &t));
   Report(state, t);
 }
 BENCHMARK(BM_RgbLocalCues)->Unit(benchmark::kMillisecond);
@@ -57,8 +60,11 @@ void BM_DepthLocalCues(benchmark::State& state) {
   hs::GpbOptions options;
   options.num_eigenvectors = 0;
   hs::GpbTimings t;
+  auto ws = hs::NewGpbWorkspace();
+  hs::BoundaryCues cues;
   for (auto _ : state)
-    benchmark::DoNotOptimize(hs::ComputeDepthCues(Frame().depth, Frame().camera, options, &t));
+    benchmark::DoNotOptimize(
+        hs::ComputeDepthCues(Frame().depth, Frame().camera, options, *ws, &cues, &t));
   Report(state, t);
 }
 BENCHMARK(BM_DepthLocalCues)->Unit(benchmark::kMillisecond);
@@ -66,14 +72,17 @@ BENCHMARK(BM_DepthLocalCues)->Unit(benchmark::kMillisecond);
 void BM_WholeFrame(benchmark::State& state) {
   hs::GpbOptions options;
   hs::GpbTimings t;
+  auto ws = hs::NewGpbWorkspace();
+  hs::BoundaryCues rgb_cues, depth_cues;
+  const hs::BoundaryCues* rgb = &rgb_cues;
+  const hs::BoundaryCues* depth = &depth_cues;
   for (auto _ : state) {
-    auto rgb = hs::ComputeRgbCues(Frame().rgb, options, &t);
-    auto depth = hs::ComputeDepthCues(Frame().depth, Frame().camera, options, &t);
-    if (!rgb.ok() || !depth.ok()) {
+    if (!hs::ComputeRgbCues(Frame().rgb, options, *ws, &rgb_cues, &t).ok() ||
+        !hs::ComputeDepthCues(Frame().depth, Frame().camera, options, *ws, &depth_cues, &t).ok()) {
       state.SkipWithError("cues failed");
       return;
     }
-    const cv::Mat orientation = hs::DominantOrientation({&*rgb, &*depth});
+    const cv::Mat orientation = hs::DominantOrientation({rgb, depth});
     std::vector<double> w;
     double b;
     hs::DefaultCueWeights(static_cast<int>(rgb->names.size()), &w, &b);
@@ -83,6 +92,6 @@ void BM_WholeFrame(benchmark::State& state) {
   }
   Report(state, t);
 }
-BENCHMARK(BM_WholeFrame)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WholeFrame)->Unit(benchmark::kMillisecond)->MinTime(3.0);
 
 }  // namespace

@@ -442,6 +442,64 @@ StatusOr<BinnedChannel> ComputeDepthChannel(const cv::Mat& depth_m,
   return out;
 }
 
+Status DepthResidualChannelOptions::Check() const {
+  HS_RETURN_IF_ERROR(CheckBins("num_bins", num_bins));
+  if (!(range > 0.0 && range <= 1.0)) return Status::InvalidArgument("range: must be in (0, 1]");
+  if (!(smoothing_px >= 0.5 && smoothing_px <= 50.0))
+    return Status::InvalidArgument("smoothing_px: must be in [0.5, 50]");
+  HS_RETURN_IF_ERROR(CheckNonNegative("smoothing_sigma_bins", smoothing_sigma_bins));
+  return Status::OK();
+}
+
+StatusOr<BinnedChannel> ComputeDepthResidualChannel(const cv::Mat& depth_m,
+                                                    const DepthResidualChannelOptions& options) {
+  HS_RETURN_IF_ERROR(options.Check().WithContext("options"));
+  HS_RETURN_IF_ERROR(CheckDepth(depth_m));
+  cv::Mat z(depth_m.size(), CV_32FC1), mask(depth_m.size(), CV_32FC1);
+  for (int y = 0; y < depth_m.rows; ++y) {
+    const float* in = depth_m.ptr<float>(y);
+    float* zo = z.ptr<float>(y);
+    float* mo = mask.ptr<float>(y);
+    for (int x = 0; x < depth_m.cols; ++x) {
+      const bool ok = ValidDepth(in[x]);
+      zo[x] = ok ? in[x] : 0.0f;
+      mo[x] = ok ? 1.0f : 0.0f;
+    }
+  }
+  cv::Mat zs, ms;
+  cv::GaussianBlur(z, zs, cv::Size(), options.smoothing_px, options.smoothing_px,
+                   cv::BORDER_REPLICATE);
+  cv::GaussianBlur(mask, ms, cv::Size(), options.smoothing_px, options.smoothing_px,
+                   cv::BORDER_REPLICATE);
+  BinnedChannel out;
+  out.num_bins = options.num_bins;
+  out.smoothing_sigma_bins = options.smoothing_sigma_bins;
+  out.bins.create(depth_m.size(), CV_8UC1);
+  out.valid.create(depth_m.size(), CV_8UC1);
+  const double scale = options.num_bins / (2.0 * options.range);
+  for (int y = 0; y < depth_m.rows; ++y) {
+    const float* zi = z.ptr<float>(y);
+    const float* mi = mask.ptr<float>(y);
+    const float* zsi = zs.ptr<float>(y);
+    const float* msi = ms.ptr<float>(y);
+    uint8_t* bin = out.bins.ptr<uint8_t>(y);
+    uint8_t* valid = out.valid.ptr<uint8_t>(y);
+    for (int x = 0; x < depth_m.cols; ++x) {
+      if (mi[x] == 0.0f || msi[x] < 1e-3f) {
+        bin[x] = 0;
+        valid[x] = 0;
+        continue;
+      }
+      const double smooth = static_cast<double>(zsi[x]) / msi[x];
+      const double r = (zi[x] - smooth) / smooth;
+      const double b = std::floor((r + options.range) * scale);
+      bin[x] = static_cast<uint8_t>(std::clamp(b, 0.0, options.num_bins - 1.0));
+      valid[x] = 1;
+    }
+  }
+  return out;
+}
+
 Status NormalChannelOptions::Check() const {
   if (!(std::isfinite(fx) && fx > 0.0)) return Status::InvalidArgument("fx: must be finite and > 0");
   if (!(std::isfinite(fy) && fy > 0.0)) return Status::InvalidArgument("fy: must be finite and > 0");

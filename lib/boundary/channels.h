@@ -143,6 +143,31 @@ struct DepthChannelOptions {
 StatusOr<BinnedChannel> ComputeDepthChannel(const cv::Mat& depth_m,
                                             const DepthChannelOptions& options = {});
 
+// The depth residual: the relative difference r = (z - z_s) / z_s between the depth and its
+// Gaussian-smoothed self (a normalised convolution over valid pixels only, so holes do not pull
+// it), quantised uniformly over [-range, range] (beyond goes to the end bins). A plane, however
+// slanted, has r ~ 0 everywhere (a linear ramp survives the smoothing), so the floor and walls
+// make no edges, while at an occlusion the near side dips below its smoothed depth and the far
+// side rises above it, which the oriented gradient sees. Log-depth bins (ComputeDepthChannel)
+// instead cut every slanted plane into bands at their bin boundaries, each band edge a false
+// boundary; the residual is what the boundary stage uses.
+struct DepthResidualChannelOptions {
+  // Bins over [-range, range]. Count, in [2, 255]. Default 16.
+  int num_bins = 16;
+  // Relative residual covered by the bins. Unitless, in (0, 1]. Default 0.08 (1% a bin: a
+  // structured-light camera's noise at 4 m is ~1%).
+  double range = 0.08;
+  // Gaussian sigma of the smoothing. Pixels of the image given, in [0.5, 50]. Default 4.
+  double smoothing_px = 4.0;
+  // Histogram smoothing the channel asks for. Bins, >= 0. Default 1.
+  double smoothing_sigma_bins = 1.0;
+  // OK, or InvalidArgument naming the first field out of range.
+  Status Check() const;
+};
+
+StatusOr<BinnedChannel> ComputeDepthResidualChannel(
+    const cv::Mat& depth_m, const DepthResidualChannelOptions& options = {});
+
 struct NormalChannelOptions {
   // Pinhole intrinsics of the depth image GIVEN (scale them with the image). Pixels; fx, fy
   // > 0, cx, cy finite. No defaults: 0 (an error) until set.

@@ -39,60 +39,81 @@ std::vector<std::string> LocalCueNames(const std::vector<std::string>& channels,
 const std::vector<std::string> kRgbChannels = {"L", "a", "b", "texton"};
 const std::vector<std::string> kDepthChannels = {"depth", "normal"};
 
-// Adds each channel's oriented gradients at every radius to `cues`.
+}  // namespace
+
+struct GpbWorkspace {
+  OrientedGradientWorkspace gradients;
+  OrientedGradients scratch;
+  cv::Mat mean, best, grid;
+};
+
+namespace {
+
+// Writes each channel's oriented gradients at every radius into `cues` from cue `first` on,
+// reusing the images there.
 Status AddLocalCues(const std::vector<const BinnedChannel*>& channels,
                     const std::vector<std::string>& names, const GpbOptions& options,
-                    BoundaryCues* cues, GpbTimings* timings) {
+                    GpbWorkspace& ws, BoundaryCues* cues, GpbTimings* timings) {
   const Clock::time_point start = Clock::now();
-  OrientedGradientWorkspace workspace;
-  OrientedGradients gradients;
   const OrientedGradientOptions gradient_options = GradientOptions(options);
+  size_t k = 0;
   for (size_t c = 0; c < channels.size(); ++c) {
     HS_RETURN_IF_ERROR(
-        ComputeOrientedGradients(*channels[c], gradient_options, workspace, &gradients)
+        ComputeOrientedGradients(*channels[c], gradient_options, ws.gradients, &ws.scratch)
             .WithContext(names[c]));
-    for (size_t s = 0; s < gradients.responses.size(); ++s) {
-      cues->names.push_back(fmt::format("{} r{}", names[c], gradients.radii[s]));
-      std::vector<cv::Mat> per_orientation;
-      for (const cv::Mat& m : gradients.responses[s]) per_orientation.push_back(m.clone());
-      cues->responses.push_back(std::move(per_orientation));
+    for (size_t s = 0; s < ws.scratch.responses.size(); ++s, ++k) {
+      if (cues->names.size() <= k) cues->names.resize(k + 1);
+      if (cues->responses.size() <= k) cues->responses.resize(k + 1);
+      cues->names[k] = fmt::format("{} r{}", names[c], ws.scratch.radii[s]);
+      auto& per_orientation = cues->responses[k];
+      per_orientation.resize(ws.scratch.responses[s].size());
+      for (size_t o = 0; o < per_orientation.size(); ++o)
+        ws.scratch.responses[s][o].copyTo(per_orientation[o]);
     }
   }
+  cues->names.resize(k);
+  cues->responses.resize(k);
   if (timings) timings->gradients_ms += MsSince(start);
   return Status::OK();
 }
 
 // The spectral cue from the mean of the local cues, on a grid shrunk by spectral_downsample,
 // brought back to the cues' size.
-Status AddSpectralCue(const GpbOptions& options, BoundaryCues* cues, GpbTimings* timings) {
+Status AddSpectralCue(const GpbOptions& options, GpbWorkspace& ws, BoundaryCues* cues,
+                      GpbTimings* timings) {
   if (options.num_eigenvectors == 0) return Status::OK();
   const Clock::time_point start = Clock::now();
   const cv::Size full = cues->responses[0][0].size();
-  cv::Mat mean(full, CV_32FC1, cv::Scalar(0));
+  cv::Mat& mean = ws.mean;
+  mean.create(full, CV_32FC1);
+  mean.setTo(0);
   const size_t local = cues->responses.size();
   for (const auto& cue : cues->responses) {
-    cv::Mat best = cue[0].clone();
-    for (size_t o = 1; o < cue.size(); ++o) best = cv::max(best, cue[o]);
-    mean += best;
+    cue[0].copyTo(ws.best);
+    for (size_t o = 1; o < cue.size(); ++o) cv::max(ws.best, cue[o], ws.best);
+    mean += ws.best;
   }
   mean /= static_cast<double>(local);
   const int f = options.spectral_downsample;
   cv::Mat grid;
-  if (f > 1) cv::resize(mean, grid, cv::Size(full.width / f, full.height / f), 0, 0, cv::INTER_AREA);
-  else grid = mean;
+  if (f > 1) {
+    cv::resize(mean, ws.grid, cv::Size(full.width / f, full.height / f), 0, 0, cv::INTER_AREA);
+    grid = ws.grid;
+  } else {
+    grid = mean;
+  }
   SpectralOptions spectral;
   spectral.num_vectors = options.num_eigenvectors;
   spectral.num_orientations = options.num_orientations;
   HS_ASSIGN_OR_RETURN(SpectralBoundaries result, ComputeSpectralBoundaries(grid, spectral));
-  std::vector<cv::Mat> per_orientation;
-  for (const cv::Mat& m : result.responses) {
-    cv::Mat up;
-    if (f > 1) cv::resize(m, up, full, 0, 0, cv::INTER_LINEAR);
-    else up = m.clone();
-    per_orientation.push_back(up);
-  }
   cues->names.push_back("spectral");
-  cues->responses.push_back(std::move(per_orientation));
+  cues->responses.emplace_back();
+  std::vector<cv::Mat>& per_orientation = cues->responses.back();
+  per_orientation.resize(result.responses.size());
+  for (size_t o = 0; o < result.responses.size(); ++o) {
+    if (f > 1) cv::resize(result.responses[o], per_orientation[o], full, 0, 0, cv::INTER_LINEAR);
+    else result.responses[o].copyTo(per_orientation[o]);
+  }
   if (timings) timings->spectral_ms += MsSince(start);
   return Status::OK();
 }
@@ -124,8 +145,12 @@ std::vector<std::string> DepthCueNames(const GpbOptions& options) {
   return LocalCueNames(kDepthChannels, options);
 }
 
-StatusOr<BoundaryCues> ComputeRgbCues(const cv::Mat& rgb, const GpbOptions& options,
-                                      GpbTimings* timings) {
+std::unique_ptr<GpbWorkspace, void (*)(GpbWorkspace*)> NewGpbWorkspace() {
+  return {new GpbWorkspace, [](GpbWorkspace* w) { delete w; }};
+}
+
+Status ComputeRgbCues(const cv::Mat& rgb, const GpbOptions& options, GpbWorkspace& workspace,
+                      BoundaryCues* cues, GpbTimings* timings) {
   HS_RETURN_IF_ERROR(options.Check());
   const Clock::time_point start = Clock::now();
   HS_ASSIGN_OR_RETURN(LabChannels lab, ComputeLabChannels(rgb));
@@ -133,18 +158,16 @@ StatusOr<BoundaryCues> ComputeRgbCues(const cv::Mat& rgb, const GpbOptions& opti
   texton_options.seed = options.seed;
   HS_ASSIGN_OR_RETURN(BinnedChannel textons, ComputeTextonChannel(rgb, texton_options));
   if (timings) timings->channels_ms += MsSince(start);
-  BoundaryCues cues;
   HS_RETURN_IF_ERROR(AddLocalCues({&lab.l, &lab.a, &lab.b, &textons}, kRgbChannels, options,
-                                  &cues, timings));
-  HS_RETURN_IF_ERROR(AddSpectralCue(options, &cues, timings).WithContext("rgb spectral cue"));
-  return cues;
+                                  workspace, cues, timings));
+  return AddSpectralCue(options, workspace, cues, timings).WithContext("rgb spectral cue");
 }
 
-StatusOr<BoundaryCues> ComputeDepthCues(const cv::Mat& depth, const GpbCamera& camera,
-                                        const GpbOptions& options, GpbTimings* timings) {
+Status ComputeDepthCues(const cv::Mat& depth, const GpbCamera& camera, const GpbOptions& options,
+                        GpbWorkspace& workspace, BoundaryCues* cues, GpbTimings* timings) {
   HS_RETURN_IF_ERROR(options.Check());
   const Clock::time_point start = Clock::now();
-  HS_ASSIGN_OR_RETURN(BinnedChannel log_depth, ComputeDepthChannel(depth));
+  HS_ASSIGN_OR_RETURN(BinnedChannel residual, ComputeDepthResidualChannel(depth));
   NormalChannelOptions normal_options;
   normal_options.fx = camera.fx;
   normal_options.fy = camera.fy;
@@ -152,10 +175,24 @@ StatusOr<BoundaryCues> ComputeDepthCues(const cv::Mat& depth, const GpbCamera& c
   normal_options.cy = camera.cy;
   HS_ASSIGN_OR_RETURN(BinnedChannel normals, ComputeNormalChannel(depth, normal_options));
   if (timings) timings->channels_ms += MsSince(start);
+  HS_RETURN_IF_ERROR(AddLocalCues({&residual, &normals}, kDepthChannels, options, workspace,
+                                  cues, timings));
+  return AddSpectralCue(options, workspace, cues, timings).WithContext("depth spectral cue");
+}
+
+StatusOr<BoundaryCues> ComputeRgbCues(const cv::Mat& rgb, const GpbOptions& options,
+                                      GpbTimings* timings) {
+  GpbWorkspace workspace;
   BoundaryCues cues;
-  HS_RETURN_IF_ERROR(
-      AddLocalCues({&log_depth, &normals}, kDepthChannels, options, &cues, timings));
-  HS_RETURN_IF_ERROR(AddSpectralCue(options, &cues, timings).WithContext("depth spectral cue"));
+  HS_RETURN_IF_ERROR(ComputeRgbCues(rgb, options, workspace, &cues, timings));
+  return cues;
+}
+
+StatusOr<BoundaryCues> ComputeDepthCues(const cv::Mat& depth, const GpbCamera& camera,
+                                        const GpbOptions& options, GpbTimings* timings) {
+  GpbWorkspace workspace;
+  BoundaryCues cues;
+  HS_RETURN_IF_ERROR(ComputeDepthCues(depth, camera, options, workspace, &cues, timings));
   return cues;
 }
 
@@ -164,8 +201,9 @@ cv::Mat DominantOrientation(const std::vector<const BoundaryCues*>& modalities) 
   const int num_orientations = static_cast<int>(modalities.front()->responses.front().size());
   cv::Mat best(size, CV_32FC1, cv::Scalar(-1));
   cv::Mat orientation(size, CV_8UC1, cv::Scalar(0));
+  cv::Mat sum(size, CV_32FC1);
   for (int o = 0; o < num_orientations; ++o) {
-    cv::Mat sum(size, CV_32FC1, cv::Scalar(0));
+    sum.setTo(0);
     for (const BoundaryCues* m : modalities)
       for (const auto& cue : m->responses) sum += cue[o];
     for (int y = 0; y < size.height; ++y) {

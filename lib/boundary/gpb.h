@@ -2,7 +2,8 @@
 //
 // Cues. Colour: oriented chi-squared histogram gradients (lib/boundary/oriented_gradient.h) of
 // the CIELab L, a, b and texton channels (lib/boundary/channels.h) at each radius; depth: those
-// of the range-aware depth channel and the surface-normal channel. Each modality adds the
+// of the depth-residual channel (depth against its smoothed self, so slanted planes make no
+// edges) and the surface-normal channel. Each modality adds the
 // spectral cue (lib/boundary/spectral.h) computed from the mean of its local cues on a grid
 // shrunk by `spectral_downsample`, brought back to the working size. A cue is a response per
 // orientation, in [0, 1].
@@ -19,6 +20,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -64,10 +66,23 @@ struct GpbTimings {
   double spectral_ms = 0;   // affinity, eigenvectors and their gradients
 };
 
-// `rgb`: CV_8UC3 in R, G, B order. Adds to `timings` when given.
+// Scratch memory kept between frames by a caller that computes many (one per thread): on the
+// project's VMs touching fresh memory costs ~4 ms per MB, as much as the arithmetic, and a
+// frame's cues are tens of MB. Not thread-safe.
+struct GpbWorkspace;
+std::unique_ptr<GpbWorkspace, void (*)(GpbWorkspace*)> NewGpbWorkspace();
+
+// `rgb`: CV_8UC3 in R, G, B order. `cues` is overwritten, reusing its images' memory when they
+// have the right size (clone what must outlive the next call). Adds to `timings` when given.
+Status ComputeRgbCues(const cv::Mat& rgb, const GpbOptions& options, GpbWorkspace& workspace,
+                      BoundaryCues* cues, GpbTimings* timings = nullptr);
+// `depth`: CV_32FC1 metres, 0 or non-finite = missing (masked, never filled).
+Status ComputeDepthCues(const cv::Mat& depth, const GpbCamera& camera, const GpbOptions& options,
+                        GpbWorkspace& workspace, BoundaryCues* cues, GpbTimings* timings = nullptr);
+
+// The same with fresh memory.
 StatusOr<BoundaryCues> ComputeRgbCues(const cv::Mat& rgb, const GpbOptions& options,
                                       GpbTimings* timings = nullptr);
-// `depth`: CV_32FC1 metres, 0 or non-finite = missing (masked, never filled).
 StatusOr<BoundaryCues> ComputeDepthCues(const cv::Mat& depth, const GpbCamera& camera,
                                         const GpbOptions& options, GpbTimings* timings = nullptr);
 

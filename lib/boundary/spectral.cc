@@ -221,7 +221,15 @@ struct ShiftedLaplacian {
   std::vector<int> old_of_new;
   std::vector<int> new_of_old;
   Eigen::VectorXd inv_sqrt_degree;  // caller's order: 1 / sqrt(floored degree)
+  std::vector<char> floored;        // caller's order: the degree was raised to the floor
+  // Nodes without any edge (new order, by increasing caller index): L_sym's rows and columns
+  // there are those of I, so each is an eigenvector of its own with eigenvalue 1, and every
+  // other eigenvector is exactly 0 there. The Krylov vectors are kept exactly 0 there too.
+  std::vector<int> isolated;
   SparseMatrixD upper;              // new order, upper triangle with the diagonal
+  // Exact null vectors of L_sym (new order, orthonormal): D^1/2 1_C / ||D^1/2 1_C|| for each
+  // connected component C none of whose degrees was floored, by increasing first node.
+  Eigen::MatrixXd null_vectors;
   // Factor L (new order): column j's strictly-lower entries are l_rows / l_vals in
   // [l_starts[j], l_starts[j + 1]); l_inv_diag[j] = 1 / L_jj.
   std::vector<int> l_starts;
@@ -229,6 +237,56 @@ struct ShiftedLaplacian {
   std::vector<double> l_vals;
   std::vector<double> l_inv_diag;
 };
+
+int FindRoot(std::vector<int>& parent, int i) {
+  while (parent[i] != i) {
+    parent[i] = parent[parent[i]];
+    i = parent[i];
+  }
+  return i;
+}
+
+// The exact null vectors (see ShiftedLaplacian::null_vectors) from the components of `w`'s
+// positive off-diagonal entries. (D - W) 1_C = 0 holds exactly on a component whose degrees
+// are the true ones, so these need no iteration; taking them out of the Krylov space keeps
+// their huge shift-inverted eigenvalue 1 / shift from swamping the rest in rounding.
+Eigen::MatrixXd NullVectors(const SparseMatrixD& w, const ShiftedLaplacian& op) {
+  const int n = op.n;
+  std::vector<int> parent(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) parent[i] = i;
+  for (int j = 0; j < n; ++j) {
+    for (SparseMatrixD::InnerIterator it(w, j); it; ++it) {
+      if (it.index() == j || !(it.value() > 0.0)) continue;
+      const int a = FindRoot(parent, static_cast<int>(it.index())), b = FindRoot(parent, j);
+      if (a != b) parent[std::max(a, b)] = std::min(a, b);
+    }
+  }
+  // Components numbered by first node; those with a floored degree are not null.
+  std::vector<int> component(static_cast<size_t>(n), -1);
+  std::vector<int> root_component(static_cast<size_t>(n), -1);
+  std::vector<char> exact;
+  for (int i = 0; i < n; ++i) {
+    const int root = FindRoot(parent, i);
+    if (root_component[root] < 0) {
+      root_component[root] = static_cast<int>(exact.size());
+      exact.push_back(1);
+    }
+    component[i] = root_component[root];
+    if (op.floored[i]) exact[component[i]] = 0;
+  }
+  std::vector<int> column(exact.size(), -1);
+  int columns = 0;
+  for (size_t c = 0; c < exact.size(); ++c) {
+    if (exact[c]) column[c] = columns++;
+  }
+  Eigen::MatrixXd out = Eigen::MatrixXd::Zero(n, columns);
+  for (int i = 0; i < n; ++i) {
+    const int c = column[component[i]];
+    if (c >= 0) out(op.new_of_old[i], c) = 1.0 / op.inv_sqrt_degree[i];
+  }
+  for (int c = 0; c < columns; ++c) out.col(c).normalize();
+  return out;
+}
 
 // Builds op->upper, degrees and permutations from `w` (checked: square, symmetric, >= 0).
 // `order` is the elimination order (old index eliminated k-th), or empty for the identity.
@@ -253,7 +311,16 @@ void BuildShiftedLaplacian(const SparseMatrixD& w, std::span<const int> order, d
   const double max_degree = n > 0 ? degree.maxCoeff() : 0.0;
   const double floor = max_degree > 0.0 ? kDegreeFloor * max_degree : 1.0;
   op->inv_sqrt_degree.resize(n);
-  for (int i = 0; i < n; ++i) op->inv_sqrt_degree[i] = 1.0 / std::sqrt(std::max(degree[i], floor));
+  op->floored.assign(static_cast<size_t>(n), 0);
+  for (int i = 0; i < n; ++i) {
+    op->floored[i] = degree[i] < floor;
+    op->inv_sqrt_degree[i] = 1.0 / std::sqrt(std::max(degree[i], floor));
+  }
+  op->isolated.clear();
+  for (int i = 0; i < n; ++i) {
+    if (degree[i] == 0.0) op->isolated.push_back(op->new_of_old[i]);
+  }
+  op->null_vectors = NullVectors(w, *op);
 
   // Column c of the upper triangle holds, from old column j = old_of_new[c], the entries whose new
   // row is below c, then the diagonal.
@@ -411,29 +478,38 @@ Eigen::MatrixXd ProjectOut(const Eigen::MatrixXd& v, int from, int dim, Eigen::M
   return c;
 }
 
-// Orthonormalises the n x b block z against basis columns [0, dim) of v and within itself,
-// writing the result to v's columns [dim, dim + b). coeff (dim x b) and r (b x b, upper
-// triangular) receive the coefficients: z_in = v[:, :dim] coeff + q r. In exact arithmetic z_in
-// has components only along columns [coupled_from, dim) (the block tridiagonal structure, or
-// everything right after a restart); the first Gram-Schmidt pass removes those, and full passes
-// against the whole basis follow, one always, another when a pass removed more than half of a
-// column, so that rounding-level components along every basis vector are removed as in CGS2.
-// A column that is dependent (rounding is all that is left of it) gets a zero diagonal in r and
-// is replaced by a random vector orthogonal to everything. False when no such vector exists.
+// Orthonormalises the n x b block z against the `locked` vectors, basis columns [0, dim) of v
+// and within itself, writing the result to v's columns [dim, dim + b). coeff (dim x b) and r
+// (b x b, upper triangular) receive the coefficients: z_in = v[:, :dim] coeff + q r, up to the
+// components along the locked vectors, which are zero in exact arithmetic and dropped. In exact
+// arithmetic z_in has components only along columns [coupled_from, dim) (the block tridiagonal
+// structure, or everything right after a restart); the first Gram-Schmidt pass removes those,
+// and full passes against everything follow, one always, another when a pass removed more than
+// half of a column, so that rounding-level components along every vector are removed as in
+// CGS2. A column that is dependent (rounding is all that is left of it) gets a zero diagonal in
+// r and is replaced by a random vector orthogonal to everything and 0 on `zero_rows`. False
+// when no such vector exists.
 bool OrthonormaliseBlock(Eigen::MatrixXd& z, Eigen::MatrixXd& v, int dim, int coupled_from,
+                         const Eigen::MatrixXd& locked, const std::vector<int>& zero_rows,
                          Rng& rng, Eigen::MatrixXd* coeff, Eigen::MatrixXd* r) {
   const int n = static_cast<int>(z.rows());
   const int b = static_cast<int>(z.cols());
+  const int num_locked = static_cast<int>(locked.cols());
   coeff->setZero(dim, b);
   r->setZero(b, b);
   const Eigen::VectorXd norm_in = z.colwise().norm().transpose();
 
-  if (dim > 0) {
+  if (dim > 0 || num_locked > 0) {
     Eigen::VectorXd before = norm_in;
     for (int pass = 0; pass < 3; ++pass) {
-      const int from = pass == 0 ? coupled_from : 0;
-      const Eigen::MatrixXd c = ProjectOut(v, from, dim, z);
-      coeff->middleRows(from, dim - from) += c;
+      if (pass == 0) {
+        if (coupled_from < dim) {
+          coeff->middleRows(coupled_from, dim - coupled_from) += ProjectOut(v, coupled_from, dim, z);
+        }
+      } else {
+        if (num_locked > 0) ProjectOut(locked, 0, num_locked, z);
+        if (dim > 0) *coeff += ProjectOut(v, 0, dim, z);
+      }
       const Eigen::VectorXd after = z.colwise().norm().transpose();
       if (pass >= 1) {
         bool again = false;
@@ -459,10 +535,12 @@ bool OrthonormaliseBlock(Eigen::MatrixXd& z, Eigen::MatrixXd& v, int dim, int co
       col /= norm;
       continue;
     }
-    // Dependent: a fresh direction, orthogonal to the basis and to the block's earlier columns.
-    if (dim + k >= n) return false;
+    // Dependent: a fresh direction, orthogonal to everything so far.
+    if (num_locked + dim + k + static_cast<int>(zero_rows.size()) >= n) return false;
     for (int i = 0; i < n; ++i) col[i] = rng.Normal();
+    for (const int i : zero_rows) col[i] = 0.0;
     for (int pass = 0; pass < 2; ++pass) {
+      if (num_locked > 0) col -= locked * (locked.transpose() * col);
       if (dim > 0) col -= v.leftCols(dim) * (v.leftCols(dim).transpose() * col);
       for (int i = 0; i < k; ++i) col -= z.col(i).dot(col) * z.col(i);
     }
@@ -504,12 +582,16 @@ struct LanczosOutcome {
   int basis_size = 0;
 };
 
+// The `count` smallest eigenpairs of L_sym on the complement of op.null_vectors.
 StatusOr<LanczosOutcome> RunBlockLanczos(const ShiftedLaplacian& op, int count,
                                          const EigenSolverOptions& options) {
+  const Eigen::MatrixXd& locked = op.null_vectors;
   const int n = op.n;
   const int b = options.block_size;
-  const int cap = std::min(n, std::max(options.max_basis_size, count + 2 * b));
-  // Ritz vectors kept at a restart: the wanted ones and half the spare room.
+  const int cap = std::min(n - static_cast<int>(locked.cols() + op.isolated.size()),
+                           std::max(options.max_basis_size, count + 4 * b));
+  // Ritz vectors kept at a restart: the wanted ones and half the spare room (at least a block:
+  // keeping only the wanted ones stalls the iteration).
   const int keep = count + (cap - 2 * b - count) / 2;
   // ||L_sym + shift I|| <= 2 + shift turns a residual of the inverse into one of L_sym.
   const double norm_bound = 2.0 + op.shift;
@@ -525,7 +607,8 @@ StatusOr<LanczosOutcome> RunBlockLanczos(const ShiftedLaplacian& op, int count,
   for (int i = 0; i < n; ++i) {
     for (int c = 0; c < b; ++c) z(i, c) = rng.Normal();
   }
-  if (!OrthonormaliseBlock(z, v, 0, 0, rng, &coeff, &r)) {
+  for (const int i : op.isolated) z.row(i).setZero();
+  if (!OrthonormaliseBlock(z, v, 0, 0, locked, op.isolated, rng, &coeff, &r)) {
     return Status::Internal("eigen solver: could not form a start block");
   }
   int dim = b;
@@ -550,7 +633,7 @@ StatusOr<LanczosOutcome> RunBlockLanczos(const ShiftedLaplacian& op, int count,
       for (int c = 0; c < b; ++c) z(i, c) = block[static_cast<size_t>(i) * b + c];
     }
     ++outcome.iterations;
-    if (!OrthonormaliseBlock(z, v, dim, coupled_from, rng, &coeff, &r)) {
+    if (!OrthonormaliseBlock(z, v, dim, coupled_from, locked, op.isolated, rng, &coeff, &r)) {
       return Status::Internal("eigen solver: the Krylov basis exhausted the space");
     }
     coupled_from = a;
@@ -639,12 +722,11 @@ StatusOr<RitzPairs> SolveDense(const ShiftedLaplacian& op, int count) {
   return EvaluatePairs(op, eig.eigenvectors().leftCols(count));
 }
 
-// Sorts, fixes signs, maps to the caller's order and to generalized vectors.
-GeneralizedEigenResult Finish(const ShiftedLaplacian& op, RitzPairs pairs) {
+// The `count` smallest of `pairs`, sorted, signs fixed, in the caller's order and generalized.
+GeneralizedEigenResult Finish(const ShiftedLaplacian& op, const RitzPairs& pairs, int count) {
   const int n = op.n;
-  const int count = static_cast<int>(pairs.values.size());
-  std::vector<int> rank(static_cast<size_t>(count));
-  for (int k = 0; k < count; ++k) rank[k] = k;
+  std::vector<int> rank(static_cast<size_t>(pairs.values.size()));
+  for (size_t k = 0; k < rank.size(); ++k) rank[k] = static_cast<int>(k);
   std::stable_sort(rank.begin(), rank.end(),
                    [&](int x, int y) { return pairs.values[x] < pairs.values[y]; });
   GeneralizedEigenResult out;
@@ -678,6 +760,18 @@ GeneralizedEigenResult Finish(const ShiftedLaplacian& op, RitzPairs pairs) {
   return out;
 }
 
+RitzPairs Concatenate(RitzPairs a, const RitzPairs& b) {
+  const Eigen::Index n = std::max(a.vectors.rows(), b.vectors.rows());
+  RitzPairs out;
+  out.vectors.resize(n, a.vectors.cols() + b.vectors.cols());
+  out.vectors << a.vectors, b.vectors;
+  out.values.resize(a.values.size() + b.values.size());
+  out.values << a.values, b.values;
+  out.residuals = std::move(a.residuals);
+  out.residuals.insert(out.residuals.end(), b.residuals.begin(), b.residuals.end());
+  return out;
+}
+
 // The solver after input checks.
 StatusOr<GeneralizedEigenResult> SolveChecked(const SparseMatrixD& w, int count,
                                               const EigenSolverOptions& options,
@@ -685,22 +779,37 @@ StatusOr<GeneralizedEigenResult> SolveChecked(const SparseMatrixD& w, int count,
   const int n = static_cast<int>(w.rows());
   ShiftedLaplacian op;
   BuildShiftedLaplacian(w, order, options.shift, &op);
-  if (n < count + 2 * options.block_size) {
+  const int num_isolated = static_cast<int>(op.isolated.size());
+  if (n - num_isolated < count + 4 * options.block_size) {
     HS_ASSIGN_OR_RETURN(RitzPairs pairs, SolveDense(op, count));
-    GeneralizedEigenResult out = Finish(op, std::move(pairs));
+    GeneralizedEigenResult out = Finish(op, pairs, count);
     out.summary.dense = true;
     out.summary.block_size = options.block_size;
     return out;
   }
-  HS_RETURN_IF_ERROR(FactorShiftedLaplacian(&op));
-  HS_ASSIGN_OR_RETURN(LanczosOutcome lanczos, RunBlockLanczos(op, count, options));
-  GeneralizedEigenResult out = Finish(op, std::move(lanczos.pairs));
-  out.summary.iterations = lanczos.iterations;
-  out.summary.restarts = lanczos.restarts;
-  out.summary.operator_applications = lanczos.iterations * options.block_size;
-  out.summary.basis_size = lanczos.basis_size;
+  const int num_null = std::min(static_cast<int>(op.null_vectors.cols()), count);
+  RitzPairs candidates = EvaluatePairs(op, op.null_vectors.leftCols(num_null));
+  GeneralizedEigenResult out;
+  if (num_null < count) {
+    HS_RETURN_IF_ERROR(FactorShiftedLaplacian(&op));
+    HS_ASSIGN_OR_RETURN(LanczosOutcome lanczos, RunBlockLanczos(op, count - num_null, options));
+    candidates = Concatenate(std::move(candidates), lanczos.pairs);
+    // Isolated nodes (eigenvalue 1) displace Lanczos pairs above 1, if any.
+    const int num_unit = std::min(num_isolated, count);
+    Eigen::MatrixXd units = Eigen::MatrixXd::Zero(n, num_unit);
+    for (int k = 0; k < num_unit; ++k) units(op.isolated[k], k) = 1.0;
+    candidates = Concatenate(std::move(candidates), EvaluatePairs(op, units));
+    out = Finish(op, candidates, count);
+    out.summary.iterations = lanczos.iterations;
+    out.summary.restarts = lanczos.restarts;
+    out.summary.operator_applications = lanczos.iterations * options.block_size;
+    out.summary.basis_size = lanczos.basis_size;
+    out.summary.factor_nonzeros = static_cast<int64_t>(op.l_vals.size()) + n;
+  } else {
+    out = Finish(op, candidates, count);
+  }
+  out.summary.null_vectors = num_null;
   out.summary.block_size = options.block_size;
-  out.summary.factor_nonzeros = static_cast<int64_t>(op.l_vals.size()) + n;
   return out;
 }
 

@@ -124,7 +124,7 @@ struct EigenSolverOptions {
   // Vectors per block. Count, in [1, 16]. Default 4: the block solve streams the factor once per
   // block, so larger blocks cost less per vector, but a block Krylov space needs more vectors
   // than a single-vector one for the same accuracy; 4 is the fastest at 160x120.
-  int block_size = 4;
+  int block_size = 2;
   // Krylov basis vectors held before a thick restart; raised to count + 2 * block_size when
   // smaller, capped at the node count. Count, >= 3 * block_size. Default 48: about 2.5x the
   // 17 vectors sPb wants, the usual Krylov-Schur proportion; larger bases cost
@@ -153,6 +153,7 @@ struct EigenSolverSummary {
   int basis_size = 0;            // Krylov basis capacity used
   int block_size = 0;
   int64_t factor_nonzeros = 0;   // entries of the Cholesky factor (0 when solved densely)
+  int null_vectors = 0;          // returned pairs that were exact null vectors (see above)
   bool dense = false;            // true when the graph was small enough to solve densely
 };
 

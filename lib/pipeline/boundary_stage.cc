@@ -95,13 +95,19 @@ struct ModalityCues {
   cv::Mat orientation;
 };
 
-StatusOr<ModalityCues> CuesOf(const BoundaryFrame& f, const GpbOptions& options,
-                              GpbTimings* timings = nullptr) {
-  ModalityCues m;
-  HS_ASSIGN_OR_RETURN(m.rgb, ComputeRgbCues(f.rgb, options, timings));
-  HS_ASSIGN_OR_RETURN(m.depth, ComputeDepthCues(f.depth, f.camera, options, timings));
+// The cues of a frame, in memory this thread keeps for its next frame (see GpbWorkspace): the
+// result is valid until the thread's next call.
+StatusOr<const ModalityCues*> CuesOf(const BoundaryFrame& f, const GpbOptions& options) {
+  struct Scratch {
+    std::unique_ptr<GpbWorkspace, void (*)(GpbWorkspace*)> workspace = NewGpbWorkspace();
+    ModalityCues cues;
+  };
+  thread_local Scratch scratch;
+  ModalityCues& m = scratch.cues;
+  HS_RETURN_IF_ERROR(ComputeRgbCues(f.rgb, options, *scratch.workspace, &m.rgb));
+  HS_RETURN_IF_ERROR(ComputeDepthCues(f.depth, f.camera, options, *scratch.workspace, &m.depth));
   m.orientation = DominantOrientation({&m.rgb, &m.depth});
-  return m;
+  return &m;
 }
 
 }  // namespace
@@ -203,7 +209,8 @@ StatusOr<StageRunSummary> RunBoundaryStages(const StageContext& context) {
         auto out = std::make_unique<holiscene::BoundarySamples>();
         if (f.truth.empty() || !f.truth_complete)
           return std::unique_ptr<google::protobuf::Message>(std::move(out));
-        HS_ASSIGN_OR_RETURN(ModalityCues m, CuesOf(f, options));
+        HS_ASSIGN_OR_RETURN(const ModalityCues* cues, CuesOf(f, options));
+        const ModalityCues& m = *cues;
         // Boundary pixels, and pixels more than 2 working pixels from any boundary.
         cv::Mat distance;
         cv::Mat not_truth = f.truth == 0;
@@ -304,7 +311,8 @@ StatusOr<StageRunSummary> RunBoundaryStages(const StageContext& context) {
         holiscene::Frame frame;
         HS_RETURN_IF_ERROR(store.Get(dataset.ItemKey(item), &frame));
         HS_ASSIGN_OR_RETURN(BoundaryFrame f, PrepareBoundaryFrame(frame, config));
-        HS_ASSIGN_OR_RETURN(ModalityCues m, CuesOf(f, options));
+        HS_ASSIGN_OR_RETURN(const ModalityCues* cues, CuesOf(f, options));
+        const ModalityCues& m = *cues;
         HS_ASSIGN_OR_RETURN(cv::Mat rgb,
                             CombineCues(m.rgb, m.orientation, rgb_weights, stored.rgb().bias()));
         HS_ASSIGN_OR_RETURN(cv::Mat depth, CombineCues(m.depth, m.orientation, depth_weights,

@@ -201,7 +201,7 @@ TEST(SpectralSolverTest, RestartsWhenTheBasisIsSmall) {
   const SparseMatrixD w = RandomGridGraph(20, 16, 1.5, 3);
   EigenSolverOptions options;
   options.tolerance = 1e-10;
-  options.max_basis_size = 16;  // room for the 10 wanted vectors and 3 blocks: it must restart
+  options.max_basis_size = 16;  // raised to 9 + 4 * 2 = 17 (one of the 10 is the null vector)
   const StatusOr<GeneralizedEigenResult> result = SmallestGeneralizedEigenvectors(w, 10, options);
   ASSERT_TRUE(result.ok()) << result.status().ToString();
   EXPECT_GT(result->summary.restarts, 0);
