@@ -44,30 +44,24 @@ void Report(benchmark::State& state, const hs::GpbTimings& t) {
   state.counters["spectral_ms"] = t.spectral_ms / n;
 }
 
-void BM_RgbLocalCues(benchmark::State& state) {
+// One modality's local cues (no spectral cue), memory reused between iterations.
+template <bool kDepth>
+void BM_LocalCues(benchmark::State& state) {
   hs::GpbOptions options;
   options.num_eigenvectors = 0;
   hs::GpbTimings t;
   auto ws = hs::NewGpbWorkspace();
   hs::BoundaryCues cues;
-  for (auto _ : state)
-    benchmark::DoNotOptimize(hs::ComputeRgbCues(Frame().rgb, options, *ws, &cues, &t));
+  for (auto _ : state) {
+    const hs::Status s =
+        kDepth ? hs::ComputeDepthCues(Frame().depth, Frame().camera, options, *ws, &cues, &t)
+               : hs::ComputeRgbCues(Frame().rgb, options, *ws, &cues, &t);
+    benchmark::DoNotOptimize(s);
+  }
   Report(state, t);
 }
-BENCHMARK(BM_RgbLocalCues)->Unit(benchmark::kMillisecond);
-
-void BM_DepthLocalCues(benchmark::State& state) {
-  hs::GpbOptions options;
-  options.num_eigenvectors = 0;
-  hs::GpbTimings t;
-  auto ws = hs::NewGpbWorkspace();
-  hs::BoundaryCues cues;
-  for (auto _ : state)
-    benchmark::DoNotOptimize(
-        hs::ComputeDepthCues(Frame().depth, Frame().camera, options, *ws, &cues, &t));
-  Report(state, t);
-}
-BENCHMARK(BM_DepthLocalCues)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LocalCues<false>)->Name("BM_RgbLocalCues")->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LocalCues<true>)->Name("BM_DepthLocalCues")->Unit(benchmark::kMillisecond);
 
 void BM_WholeFrame(benchmark::State& state) {
   hs::GpbOptions options;

@@ -43,14 +43,20 @@ class BoundaryStageTest : public testing::Test {
 };
 testing_util::TempDir* BoundaryStageTest::dir_ = nullptr;
 
-StatusOr<StageRunSummary> RunAll(ArtifactStore& store, const holiscene::ExperimentConfig& e,
-                                 int threads) {
+StageContext ContextFor(ArtifactStore& store, const holiscene::ExperimentConfig& e,
+                        int threads = 0) {
   StageContext context;
   context.store = &store;
   context.experiment = &e;
   context.experiment_dir = "/";
   context.runner.progress = Progress::Mode::kSilent;
   context.runner.threads = threads;
+  return context;
+}
+
+StatusOr<StageRunSummary> RunAll(ArtifactStore& store, const holiscene::ExperimentConfig& e,
+                                 int threads) {
+  const StageContext context = ContextFor(store, e, threads);
   HS_RETURN_IF_ERROR(RunDatasetStage(store, e, "/", context.runner).status());
   return RunBoundaryStages(context);
 }
@@ -64,10 +70,7 @@ TEST_F(BoundaryStageTest, LearnsWeightsStoresMapsAndBeatsTheBaselines) {
   EXPECT_FALSE(run->cache_hit);
   EXPECT_EQ(run->computed, 6);
 
-  StageContext context;
-  context.store = store->get();
-  context.experiment = &e;
-  context.experiment_dir = "/";
+  const StageContext context = ContextFor(**store, e);
   auto model_key = BoundaryModelStageKey(context);
   ASSERT_TRUE(model_key.ok());
   holiscene::BoundaryModel model;
@@ -124,10 +127,7 @@ TEST_F(BoundaryStageTest, MapsDoNotDependOnTheThreadCount) {
   ASSERT_TRUE(one.ok() && two.ok());
   ASSERT_TRUE(RunAll(**one, e, 1).ok());
   ASSERT_TRUE(RunAll(**two, e, 2).ok());
-  StageContext context;
-  context.store = one->get();
-  context.experiment = &e;
-  context.experiment_dir = "/";
+  const StageContext context = ContextFor(**one, e);
   auto key = BoundariesStageKey(context);
   ASSERT_TRUE(key.ok());
   auto items = ListStageItems(**one, *key);
