@@ -1,5 +1,7 @@
 // The boundary stages end to end on synthetic frames: samples, a learned model, maps; their
 // evaluation; cache hits on a rerun; results independent of the thread count.
+#include <cstdio>
+
 #include <gtest/gtest.h>
 
 #include "lib/core/proto_text.h"
@@ -21,8 +23,8 @@ class BoundaryStageTest : public testing::Test {
     dir_ = new testing_util::TempDir;
     holiscene::SynthConfig synth;
     ASSERT_TRUE(ParseTextProtoFile(kRepo + "/configs/synth/demo.pbtxt", &synth).ok());
-    synth.set_frames(6);
-    synth.set_train_frames(3);
+    synth.set_frames(12);
+    synth.set_train_frames(6);
     SynthJobOptions options;
     options.threads = 2;
     ASSERT_TRUE(WriteSynthDataset(synth, dir_->Sub("synth"), options).ok());
@@ -68,7 +70,7 @@ TEST_F(BoundaryStageTest, LearnsWeightsStoresMapsAndBeatsTheBaselines) {
   auto run = RunAll(**store, e, 2);
   ASSERT_TRUE(run.ok()) << run.status().ToString();
   EXPECT_FALSE(run->cache_hit);
-  EXPECT_EQ(run->computed, 6);
+  EXPECT_EQ(run->computed, 12);
 
   const StageContext context = ContextFor(**store, e);
   auto model_key = BoundaryModelStageKey(context);
@@ -89,7 +91,7 @@ TEST_F(BoundaryStageTest, LearnsWeightsStoresMapsAndBeatsTheBaselines) {
   ASSERT_TRUE(maps_key.ok());
   auto items = ListStageItems(**store, *maps_key);
   ASSERT_TRUE(items.ok());
-  ASSERT_EQ(items->size(), 6u);
+  ASSERT_EQ(items->size(), 12u);
   holiscene::BoundaryMaps maps;
   ASSERT_TRUE((*store)->Get(maps_key->ItemKey(items->front()), &maps).ok());
   EXPECT_EQ(maps.width(), 320);
@@ -100,11 +102,12 @@ TEST_F(BoundaryStageTest, LearnsWeightsStoresMapsAndBeatsTheBaselines) {
 
   auto eval = EvaluateBoundaries(context);
   ASSERT_TRUE(eval.ok()) << eval.status().ToString();
-  EXPECT_EQ(eval->frames, 3);
+  EXPECT_EQ(eval->frames, 6);
   EXPECT_EQ(eval->truth, "instances+depth");
   std::map<std::string, BoundaryScores> s(eval->scores.begin(), eval->scores.end());
   ASSERT_EQ(s.size(), 5u);
   for (const auto& [name, score] : s) {
+    std::printf("%s: ODS F %.3f, AP %.3f\n", name.c_str(), score.ods_f, score.ap);
     EXPECT_GT(score.ods_f, 0.1) << name;
     EXPECT_LE(score.ods_f, 1.0) << name;
   }
