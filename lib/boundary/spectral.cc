@@ -24,6 +24,8 @@ namespace {
 
 using SparseMatrixD = Eigen::SparseMatrix<double>;
 
+// Edge values this far outside [0, 1] (resampling rounding) are accepted, and clamped.
+constexpr float kEdgeSlack = 1e-5f;
 // Degrees below this fraction of the largest degree are raised to it (see spectral.h).
 constexpr double kDegreeFloor = 1e-12;
 // Eigenvalues below this are taken as this in the sPb weights 1 / sqrt(lambda).
@@ -99,7 +101,7 @@ Status CheckEdgeStrength(const cv::Mat& edge_strength) {
     const float* row = edge_strength.ptr<float>(y);
     for (int x = 0; x < edge_strength.cols; ++x) {
       // Written so that NaN fails too.
-      if (!(row[x] >= 0.0f && row[x] <= 1.0f)) {
+      if (!(row[x] >= -kEdgeSlack && row[x] <= 1.0f + kEdgeSlack)) {
         return Status::InvalidArgument(fmt::format(
             "edge_strength: value {} at (x {}, y {}) is not in [0, 1]", row[x], x, y));
       }
@@ -123,7 +125,7 @@ SparseMatrixD BuildAffinity(const cv::Mat& edge_strength, const AffinityOptions&
   }
 
   // value[p * num_half + o]: W between p and p + offset o (when that pixel exists).
-  const double inv_rho = 1.0 / options.rho;
+  const double rho = options.rho;
   std::vector<double> value(static_cast<size_t>(n) * num_half, 0.0);
   for (int o = 0; o < num_half; ++o) {
     const SegmentOffset& s = half[o];
@@ -133,7 +135,8 @@ SparseMatrixD BuildAffinity(const cv::Mat& edge_strength, const AffinityOptions&
         const int p = y * width + x;
         float m = 0.0f;
         for (const int c : s.crossed) m = std::max(m, e[p + c]);
-        value[static_cast<size_t>(p) * num_half + o] = std::exp(-static_cast<double>(m) * inv_rho);
+        m = std::min(m, 1.0f);
+        value[static_cast<size_t>(p) * num_half + o] = std::exp(-static_cast<double>(m) / rho);
       }
     }
   }
@@ -230,10 +233,15 @@ struct ShiftedLaplacian {
   // Exact null vectors of L_sym (new order, orthonormal): D^1/2 1_C / ||D^1/2 1_C|| for each
   // connected component C none of whose degrees was floored, by increasing first node.
   Eigen::MatrixXd null_vectors;
-  // Factor L (new order): column j's strictly-lower entries are l_rows / l_vals in
-  // [l_starts[j], l_starts[j + 1]); l_inv_diag[j] = 1 / L_jj.
-  std::vector<int> l_starts;
-  std::vector<int> l_rows;
+  // Factor L (new order), its strictly-lower part stored as runs of consecutive rows (a nested
+  // dissection factor is made of dense separator blocks: runs average ~10 rows), which cuts
+  // the index traffic of the memory-bound solves: column j's runs are
+  // [l_column_runs[j], l_column_runs[j + 1]), run r covers rows l_run_row[r] ..
+  // l_run_row[r] + l_run_length[r] - 1, and the values follow in l_vals, column after column.
+  // l_inv_diag[j] = 1 / L_jj.
+  std::vector<int> l_column_runs;
+  std::vector<int> l_run_row;
+  std::vector<int> l_run_length;
   std::vector<double> l_vals;
   std::vector<double> l_inv_diag;
 };
@@ -246,11 +254,12 @@ int FindRoot(std::vector<int>& parent, int i) {
   return i;
 }
 
-// The exact null vectors (see ShiftedLaplacian::null_vectors) from the components of `w`'s
-// positive off-diagonal entries. (D - W) 1_C = 0 holds exactly on a component whose degrees
-// are the true ones, so these need no iteration; taking them out of the Krylov space keeps
-// their huge shift-inverted eigenvalue 1 / shift from swamping the rest in rounding.
-Eigen::MatrixXd NullVectors(const SparseMatrixD& w, const ShiftedLaplacian& op) {
+// The exact null vectors (see ShiftedLaplacian::null_vectors) of the first `max_columns`
+// components of `w`'s positive off-diagonal entries that have them. (D - W) 1_C = 0 holds
+// exactly on a component whose degrees are the true ones, so these need no iteration; taking
+// them out of the Krylov space keeps their huge shift-inverted eigenvalue 1 / shift from
+// swamping the rest in rounding.
+Eigen::MatrixXd NullVectors(const SparseMatrixD& w, const ShiftedLaplacian& op, int max_columns) {
   const int n = op.n;
   std::vector<int> parent(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) parent[i] = i;
@@ -277,7 +286,7 @@ Eigen::MatrixXd NullVectors(const SparseMatrixD& w, const ShiftedLaplacian& op) 
   std::vector<int> column(exact.size(), -1);
   int columns = 0;
   for (size_t c = 0; c < exact.size(); ++c) {
-    if (exact[c]) column[c] = columns++;
+    if (exact[c] && columns < max_columns) column[c] = columns++;
   }
   Eigen::MatrixXd out = Eigen::MatrixXd::Zero(n, columns);
   for (int i = 0; i < n; ++i) {
@@ -288,10 +297,11 @@ Eigen::MatrixXd NullVectors(const SparseMatrixD& w, const ShiftedLaplacian& op) 
   return out;
 }
 
-// Builds op->upper, degrees and permutations from `w` (checked: square, symmetric, >= 0).
-// `order` is the elimination order (old index eliminated k-th), or empty for the identity.
+// Builds op from `w` (checked: square, symmetric, >= 0), with at most `max_null_vectors` null
+// vectors (the first components). `order` is the elimination order (old index eliminated
+// k-th), or empty for the identity.
 void BuildShiftedLaplacian(const SparseMatrixD& w, std::span<const int> order, double shift,
-                           ShiftedLaplacian* op) {
+                           int max_null_vectors, ShiftedLaplacian* op) {
   const int n = static_cast<int>(w.rows());
   op->n = n;
   op->shift = shift;
@@ -320,7 +330,7 @@ void BuildShiftedLaplacian(const SparseMatrixD& w, std::span<const int> order, d
   for (int i = 0; i < n; ++i) {
     if (degree[i] == 0.0) op->isolated.push_back(op->new_of_old[i]);
   }
-  op->null_vectors = NullVectors(w, *op);
+  op->null_vectors = NullVectors(w, *op, max_null_vectors);
 
   // Column c of the upper triangle holds, from old column j = old_of_new[c], the entries whose new
   // row is below c, then the diagonal.
@@ -373,19 +383,27 @@ Status FactorShiftedLaplacian(ShiftedLaplacian* op) {
   }
   const SparseMatrixD& l = llt.matrixL().nestedExpression();
   const int n = op->n;
-  op->l_starts.assign(static_cast<size_t>(n) + 1, 0);
-  op->l_rows.clear();
+  op->l_column_runs.assign(static_cast<size_t>(n) + 1, 0);
+  op->l_run_row.clear();
+  op->l_run_length.clear();
   op->l_vals.clear();
-  op->l_rows.reserve(static_cast<size_t>(l.nonZeros()));
   op->l_vals.reserve(static_cast<size_t>(l.nonZeros()));
   op->l_inv_diag.assign(static_cast<size_t>(n), 0.0);
   for (int j = 0; j < n; ++j) {
     double diag = 0.0;
+    int last_row = -2;
     for (SparseMatrixD::InnerIterator it(l, j); it; ++it) {
-      if (it.index() == j) {
+      const int row = static_cast<int>(it.index());
+      if (row == j) {
         diag = it.value();
-      } else if (it.index() > j) {
-        op->l_rows.push_back(static_cast<int>(it.index()));
+      } else if (row > j) {
+        if (row == last_row + 1) {
+          ++op->l_run_length.back();
+        } else {
+          op->l_run_row.push_back(row);
+          op->l_run_length.push_back(1);
+        }
+        last_row = row;
         op->l_vals.push_back(it.value());
       }
     }
@@ -394,69 +412,60 @@ Status FactorShiftedLaplacian(ShiftedLaplacian* op) {
           "eigen solver: Cholesky factor has a non-positive pivot {} at column {}", diag, j));
     }
     op->l_inv_diag[j] = 1.0 / diag;
-    op->l_starts[j + 1] = static_cast<int>(op->l_rows.size());
+    op->l_column_runs[j + 1] = static_cast<int>(op->l_run_row.size());
   }
   return Status::OK();
 }
 
-// x <- (L L^T)^-1 x for the n x B row-major block x.
+// x <- (L L^T)^-1 x for the n x b row-major block x; B = b when fixed at compile time, else 0.
 template <int B>
-void SolveBlockFixed(const ShiftedLaplacian& op, double* x) {
+void SolveBlockImpl(const ShiftedLaplacian& op, double* x, int runtime_b) {
+  const int b = B > 0 ? B : runtime_b;
   const int n = op.n;
-  const int* starts = op.l_starts.data();
-  const int* rows = op.l_rows.data();
+  const int* column_runs = op.l_column_runs.data();
+  const int* run_row = op.l_run_row.data();
+  const int* run_length = op.l_run_length.data();
   const double* vals = op.l_vals.data();
-  for (int j = 0; j < n; ++j) {
-    double* xj = x + static_cast<size_t>(j) * B;
-    double t[B];
-    for (int c = 0; c < B; ++c) t[c] = xj[c] * op.l_inv_diag[j];
-    for (int c = 0; c < B; ++c) xj[c] = t[c];
-    for (int p = starts[j]; p < starts[j + 1]; ++p) {
-      double* xi = x + static_cast<size_t>(rows[p]) * B;
-      const double v = vals[p];
-      for (int c = 0; c < B; ++c) xi[c] -= v * t[c];
-    }
-  }
-  for (int j = n - 1; j >= 0; --j) {
-    double* xj = x + static_cast<size_t>(j) * B;
-    double s[B];
-    for (int c = 0; c < B; ++c) s[c] = xj[c];
-    for (int p = starts[j]; p < starts[j + 1]; ++p) {
-      const double* xi = x + static_cast<size_t>(rows[p]) * B;
-      const double v = vals[p];
-      for (int c = 0; c < B; ++c) s[c] -= v * xi[c];
-    }
-    for (int c = 0; c < B; ++c) xj[c] = s[c] * op.l_inv_diag[j];
-  }
-}
-
-void SolveBlockAny(const ShiftedLaplacian& op, double* x, int b) {
-  const int n = op.n;
+  constexpr int kSlots = B > 0 ? B : 16;
+  const double* v = vals;
   for (int j = 0; j < n; ++j) {
     double* xj = x + static_cast<size_t>(j) * b;
-    for (int c = 0; c < b; ++c) xj[c] *= op.l_inv_diag[j];
-    for (int p = op.l_starts[j]; p < op.l_starts[j + 1]; ++p) {
-      double* xi = x + static_cast<size_t>(op.l_rows[p]) * b;
-      for (int c = 0; c < b; ++c) xi[c] -= op.l_vals[p] * xj[c];
+    double t[kSlots];
+    for (int c = 0; c < b; ++c) t[c] = xj[c] * op.l_inv_diag[j];
+    for (int c = 0; c < b; ++c) xj[c] = t[c];
+    for (int r = column_runs[j]; r < column_runs[j + 1]; ++r) {
+      double* xi = x + static_cast<size_t>(run_row[r]) * b;
+      const int length = run_length[r];
+      for (int q = 0; q < length; ++q) {
+        for (int c = 0; c < b; ++c) xi[q * b + c] -= v[q] * t[c];
+      }
+      v += length;
     }
   }
   for (int j = n - 1; j >= 0; --j) {
     double* xj = x + static_cast<size_t>(j) * b;
-    for (int p = op.l_starts[j]; p < op.l_starts[j + 1]; ++p) {
-      const double* xi = x + static_cast<size_t>(op.l_rows[p]) * b;
-      for (int c = 0; c < b; ++c) xj[c] -= op.l_vals[p] * xi[c];
+    double s[kSlots];
+    for (int c = 0; c < b; ++c) s[c] = xj[c];
+    // Column j's values end where column j + 1's begin; walk its runs backwards from there.
+    for (int r = column_runs[j + 1] - 1; r >= column_runs[j]; --r) {
+      const int length = run_length[r];
+      v -= length;
+      const double* xi = x + static_cast<size_t>(run_row[r]) * b;
+      for (int q = length - 1; q >= 0; --q) {
+        for (int c = 0; c < b; ++c) s[c] -= v[q] * xi[q * b + c];
+      }
     }
-    for (int c = 0; c < b; ++c) xj[c] *= op.l_inv_diag[j];
+    for (int c = 0; c < b; ++c) xj[c] = s[c] * op.l_inv_diag[j];
   }
 }
 
 void SolveBlock(const ShiftedLaplacian& op, double* x, int b) {
   switch (b) {
-    case 1: SolveBlockFixed<1>(op, x); break;
-    case 2: SolveBlockFixed<2>(op, x); break;
-    case 4: SolveBlockFixed<4>(op, x); break;
-    case 8: SolveBlockFixed<8>(op, x); break;
-    default: SolveBlockAny(op, x, b); break;
+    case 1: SolveBlockImpl<1>(op, x, b); break;
+    case 2: SolveBlockImpl<2>(op, x, b); break;
+    case 4: SolveBlockImpl<4>(op, x, b); break;
+    case 8: SolveBlockImpl<8>(op, x, b); break;
+    default: SolveBlockImpl<0>(op, x, b); break;
   }
 }
 
@@ -504,7 +513,8 @@ bool OrthonormaliseBlock(Eigen::MatrixXd& z, Eigen::MatrixXd& v, int dim, int co
     for (int pass = 0; pass < 3; ++pass) {
       if (pass == 0) {
         if (coupled_from < dim) {
-          coeff->middleRows(coupled_from, dim - coupled_from) += ProjectOut(v, coupled_from, dim, z);
+          coeff->middleRows(coupled_from, dim - coupled_from) +=
+              ProjectOut(v, coupled_from, dim, z);
         }
       } else {
         if (num_locked > 0) ProjectOut(locked, 0, num_locked, z);
@@ -657,11 +667,11 @@ StatusOr<LanczosOutcome> RunBlockLanczos(const ShiftedLaplacian& op, int count,
       // q = v[:, k:k+b], c = r_last s[a:a+b]; multiplying by S gives the residual of L_sym,
       // (L_sym - mu) y = -S q c / theta with mu = 1 / theta - shift. Bounded cheaply by
       // ||S|| ||c|| / theta; computed exactly (one product with S) once the bound is near.
-      const Eigen::MatrixXd c = r_last * ritz.block(a, k - count, b, count);
+      const Eigen::MatrixXd coupling = r_last * ritz.block(a, k - count, b, count);
       double worst_bound = 0.0;
       for (int i = 0; i < count; ++i) {
         const double t = theta[k - count + i];
-        worst_bound = t > 0.0 ? std::max(worst_bound, norm_bound * c.col(i).norm() / t)
+        worst_bound = t > 0.0 ? std::max(worst_bound, norm_bound * coupling.col(i).norm() / t)
                               : std::numeric_limits<double>::infinity();
       }
       const double target = bound_scale * options.tolerance;
@@ -672,7 +682,7 @@ StatusOr<LanczosOutcome> RunBlockLanczos(const ShiftedLaplacian& op, int count,
         converged = true;
         for (int i = 0; i < count && converged; ++i) {
           const double t = theta[k - count + i];
-          const double squared = std::max(0.0, c.col(i).dot(gram * c.col(i)));
+          const double squared = std::max(0.0, coupling.col(i).dot(gram * coupling.col(i)));
           converged = std::sqrt(squared) / t <= target;
         }
       }
@@ -710,16 +720,37 @@ StatusOr<LanczosOutcome> RunBlockLanczos(const ShiftedLaplacian& op, int count,
   }
 }
 
-// The dense path for graphs too small for the Krylov basis.
+// The `count` smallest pairs of L_sym on the nodes that have edges (the isolated ones are
+// decoupled), densely: for graphs whose connected part is too small for the Krylov basis.
 StatusOr<RitzPairs> SolveDense(const ShiftedLaplacian& op, int count) {
-  const SparseMatrixD full = op.upper.selfadjointView<Eigen::Upper>();
-  Eigen::MatrixXd l = Eigen::MatrixXd(full);
-  l.diagonal().array() -= op.shift;
+  const int n = op.n;
+  std::vector<int> active_of_new(static_cast<size_t>(n), 0);
+  for (const int i : op.isolated) active_of_new[i] = -1;
+  std::vector<int> new_of_active;
+  for (int i = 0; i < n; ++i) {
+    if (active_of_new[i] == 0) {
+      active_of_new[i] = static_cast<int>(new_of_active.size());
+      new_of_active.push_back(i);
+    }
+  }
+  const int m = static_cast<int>(new_of_active.size());
+  if (m == 0) return EvaluatePairs(op, Eigen::MatrixXd(n, 0));
+  Eigen::MatrixXd l = Eigen::MatrixXd::Zero(m, m);
+  for (int a = 0; a < m; ++a) {
+    for (SparseMatrixD::InnerIterator it(op.upper, new_of_active[a]); it; ++it) {
+      const int b = active_of_new[it.index()];
+      l(a, b) = l(b, a) = it.value();
+    }
+    l(a, a) -= op.shift;
+  }
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(l);
   if (eig.info() != Eigen::Success) {
     return Status::Internal("eigen solver: the dense eigenproblem did not converge");
   }
-  return EvaluatePairs(op, eig.eigenvectors().leftCols(count));
+  const int wanted = std::min(count, m);
+  Eigen::MatrixXd u = Eigen::MatrixXd::Zero(n, wanted);
+  for (int a = 0; a < m; ++a) u.row(new_of_active[a]) = eig.eigenvectors().row(a).head(wanted);
+  return EvaluatePairs(op, u);
 }
 
 // The `count` smallest of `pairs`, sorted, signs fixed, in the caller's order and generalized.
@@ -778,38 +809,42 @@ StatusOr<GeneralizedEigenResult> SolveChecked(const SparseMatrixD& w, int count,
                                               std::span<const int> order) {
   const int n = static_cast<int>(w.rows());
   ShiftedLaplacian op;
-  BuildShiftedLaplacian(w, order, options.shift, &op);
+  BuildShiftedLaplacian(w, order, options.shift, count, &op);
+  // Isolated nodes' pairs (eigenvalue 1) are known; they displace any others above 1.
   const int num_isolated = static_cast<int>(op.isolated.size());
+  Eigen::MatrixXd units = Eigen::MatrixXd::Zero(n, std::min(num_isolated, count));
+  for (int k = 0; k < units.cols(); ++k) units(op.isolated[k], k) = 1.0;
+  const RitzPairs unit_pairs = EvaluatePairs(op, units);
+
+  EigenSolverSummary summary;
+  summary.block_size = options.block_size;
+  RitzPairs candidates;
   if (n - num_isolated < count + 4 * options.block_size) {
     HS_ASSIGN_OR_RETURN(RitzPairs pairs, SolveDense(op, count));
-    GeneralizedEigenResult out = Finish(op, pairs, count);
-    out.summary.dense = true;
-    out.summary.block_size = options.block_size;
-    return out;
-  }
-  const int num_null = std::min(static_cast<int>(op.null_vectors.cols()), count);
-  RitzPairs candidates = EvaluatePairs(op, op.null_vectors.leftCols(num_null));
-  GeneralizedEigenResult out;
-  if (num_null < count) {
-    HS_RETURN_IF_ERROR(FactorShiftedLaplacian(&op));
-    HS_ASSIGN_OR_RETURN(LanczosOutcome lanczos, RunBlockLanczos(op, count - num_null, options));
-    candidates = Concatenate(std::move(candidates), lanczos.pairs);
-    // Isolated nodes (eigenvalue 1) displace Lanczos pairs above 1, if any.
-    const int num_unit = std::min(num_isolated, count);
-    Eigen::MatrixXd units = Eigen::MatrixXd::Zero(n, num_unit);
-    for (int k = 0; k < num_unit; ++k) units(op.isolated[k], k) = 1.0;
-    candidates = Concatenate(std::move(candidates), EvaluatePairs(op, units));
-    out = Finish(op, candidates, count);
-    out.summary.iterations = lanczos.iterations;
-    out.summary.restarts = lanczos.restarts;
-    out.summary.operator_applications = lanczos.iterations * options.block_size;
-    out.summary.basis_size = lanczos.basis_size;
-    out.summary.factor_nonzeros = static_cast<int64_t>(op.l_vals.size()) + n;
+    candidates = Concatenate(std::move(pairs), unit_pairs);
+    summary.dense = true;
   } else {
-    out = Finish(op, candidates, count);
+    const int num_null = static_cast<int>(op.null_vectors.cols());
+    candidates = EvaluatePairs(op, op.null_vectors);
+    // Their eigenvalue is 0 exactly (the Rayleigh quotient is rounding); stating it keeps them
+    // first and in component order through the sort.
+    candidates.values.setZero();
+    summary.null_vectors = num_null;
+    if (num_null < count) {
+      HS_RETURN_IF_ERROR(FactorShiftedLaplacian(&op));
+      HS_ASSIGN_OR_RETURN(LanczosOutcome lanczos, RunBlockLanczos(op, count - num_null, options));
+      candidates = Concatenate(Concatenate(std::move(candidates), lanczos.pairs), unit_pairs);
+      summary.iterations = lanczos.iterations;
+      summary.restarts = lanczos.restarts;
+      summary.operator_applications = lanczos.iterations * options.block_size;
+      summary.basis_size = lanczos.basis_size;
+      summary.factor_nonzeros = static_cast<int64_t>(op.l_vals.size()) + n;
+    }
   }
-  out.summary.null_vectors = num_null;
-  out.summary.block_size = options.block_size;
+  GeneralizedEigenResult out = Finish(op, candidates, count);
+  summary.residuals = std::move(out.summary.residuals);
+  summary.max_residual = out.summary.max_residual;
+  out.summary = std::move(summary);
   return out;
 }
 
@@ -840,7 +875,9 @@ void CorrelateRows(const std::vector<double>& in, int width, int height,
   std::vector<double> padded(static_cast<size_t>(width + 2 * reach));
   for (int y = 0; y < height; ++y) {
     const double* row = in.data() + static_cast<size_t>(y) * width;
-    for (int x = -reach; x < width + reach; ++x) padded[x + reach] = row[std::clamp(x, 0, width - 1)];
+    for (int x = -reach; x < width + reach; ++x) {
+      padded[x + reach] = row[std::clamp(x, 0, width - 1)];
+    }
     double* dst = out->data() + static_cast<size_t>(y) * width;
     for (int x = 0; x < width; ++x) {
       double s = 0.0;
@@ -979,9 +1016,9 @@ Status EigenSolverOptions::Check() const {
   if (block_size < 1 || block_size > 16) {
     return Status::InvalidArgument(fmt::format("block_size: {}, want [1, 16]", block_size));
   }
-  if (max_basis_size < 3 * block_size) {
-    return Status::InvalidArgument(fmt::format(
-        "max_basis_size: {}, want at least 3 * block_size = {}", max_basis_size, 3 * block_size));
+  if (max_basis_size < 1 || max_basis_size > 1024) {
+    return Status::InvalidArgument(
+        fmt::format("max_basis_size: {}, want [1, 1024]", max_basis_size));
   }
   if (!(shift > 0.0 && shift <= 1e-2)) {
     return Status::InvalidArgument(fmt::format("shift: {}, want (0, 1e-2]", shift));
@@ -1002,7 +1039,8 @@ StatusOr<GeneralizedEigenResult> SmallestGeneralizedEigenvectors(
   }
   const int n = static_cast<int>(w.rows());
   if (count < 1 || count > n) {
-    return Status::InvalidArgument(fmt::format("count: {}, want [1, {}] (the nodes of w)", count, n));
+    return Status::InvalidArgument(
+        fmt::format("count: {}, want [1, {}] (the nodes of w)", count, n));
   }
   for (int j = 0; j < n; ++j) {
     for (SparseMatrixD::InnerIterator it(w, j); it; ++it) {
@@ -1037,11 +1075,15 @@ StatusOr<GeneralizedEigenResult> SmallestGeneralizedEigenvectors(
     }
     return SolveChecked(w, count, options, elimination_order);
   }
-  // AMD on the symmetric pattern. Eigen's orderings return the inverse permutation (position k
-  // holds the node eliminated k-th), which is an elimination order as SolveChecked takes it.
+  // AMD on the pattern of L_sym: Eigen's minimum degree needs the diagonal present (without
+  // it the fill here is ~5x worse). Eigen's orderings return the inverse permutation (position
+  // k holds the node eliminated k-th), which is an elimination order as SolveChecked takes it.
+  SparseMatrixD identity(n, n);
+  identity.setIdentity();
+  const SparseMatrixD pattern = w + identity;
   Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> amd_order;
   Eigen::AMDOrdering<int> amd;
-  amd(w, amd_order);
+  amd(pattern, amd_order);
   const std::vector<int> order(amd_order.indices().data(), amd_order.indices().data() + n);
   return SolveChecked(w, count, options, order);
 }
@@ -1058,7 +1100,9 @@ Status SpectralOptions::Check() const {
     return Status::InvalidArgument(fmt::format(
         "derivative_sigma: {}, want grid pixels in [0.5, 8]", derivative_sigma));
   }
-  if (Status s = affinity.Check(); !s.ok()) return Status::InvalidArgument("affinity." + s.message());
+  if (Status s = affinity.Check(); !s.ok()) {
+    return Status::InvalidArgument("affinity." + s.message());
+  }
   if (Status s = solver.Check(); !s.ok()) return Status::InvalidArgument("solver." + s.message());
   return Status::OK();
 }
@@ -1088,7 +1132,9 @@ StatusOr<SpectralBoundaries> ComputeSpectralBoundaries(const cv::Mat& edge_stren
     cv::Mat image(height, width, CV_32FC1);
     for (int y = 0; y < height; ++y) {
       float* row = image.ptr<float>(y);
-      for (int x = 0; x < width; ++x) row[x] = static_cast<float>(eig.eigenvectors(y * width + x, k));
+      for (int x = 0; x < width; ++x) {
+        row[x] = static_cast<float>(eig.eigenvectors(y * width + x, k));
+      }
     }
     out.eigenvectors.push_back(image);
   }

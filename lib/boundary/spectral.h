@@ -13,23 +13,30 @@
 //
 //  2. Eigenvectors (SmallestGeneralizedEigenvectors): the `count` smallest solutions of
 //     (D - W) v = lambda D v, D_ii = sum_j W_ij, through the symmetric normalised Laplacian
-//     L_sym = I - D^-1/2 W D^-1/2 (v = D^-1/2 u). Shift-invert block Lanczos: L_sym + shift * I
-//     (shift > 0 tiny, so the matrix is positive definite while the wanted eigenvalues keep their
-//     relative gaps) is factored once by sparse Cholesky, and a block Krylov space of its inverse
-//     is built with full reorthogonalisation (classical Gram-Schmidt, repeated while a pass
-//     cancels more than half a vector), thick-restarted (Krylov-Schur) when the basis is full,
-//     until every wanted Ritz pair's residual ||L_sym u - mu u|| (||u|| = 1) is below
-//     `tolerance`, checked on the explicitly formed vectors. Blocks make repeated eigenvalues
-//     (flat regions on a rectangular grid have them) no harder than distinct ones and let each
-//     triangular solve serve a whole block. Results: eigenvalues ascending, the first ~0 with
-//     v constant on a connected graph; v^T D v = 1; each vector's largest-magnitude entry is
-//     positive (fixing the sign makes the output reproducible).
-//     Isolated nodes: a degree below 1e-12 times the largest degree (0 for a node without edges)
-//     is raised to that floor, in both D - W and D. An isolated node then has eigenvalue 1 with
-//     its own unit vector, so it never takes one of the smallest eigenvectors, and L_sym stays
-//     positive semi-definite. (Without the floor D - W and D would share a null vector.)
-//     Graphs too small to hold the Krylov basis (fewer than count + 2 * block_size nodes) are
-//     solved densely.
+//     L_sym = I - D^-1/2 W D^-1/2 (same eigenvalues, v = D^-1/2 u).
+//     Shift-invert block Lanczos: S = L_sym + shift * I (shift > 0 tiny: S is positive definite
+//     and the wanted eigenvalues keep their relative gaps) is factored once by sparse Cholesky,
+//     and a block Krylov space of S^-1 is built with full reorthogonalisation (a Gram-Schmidt
+//     pass against the blocks the recurrence couples, one against the whole basis, and another
+//     when that one cancelled more than half a vector), thick-restarted (Krylov-Schur) when the
+//     basis is full, until every wanted Ritz pair's residual ||L_sym u - mu u|| (||u|| = 1) is
+//     at most `tolerance`: estimated from the Krylov relation, then confirmed on the explicitly
+//     formed vectors. Blocks find repeated eigenvalues (a flat region on a 4:3 grid has exact
+//     pairs) and let each triangular solve serve several vectors; an eigenvalue repeated more
+//     than block_size times may come back with fewer copies (a later eigenvalue in their place).
+//     Known pairs are set aside: each connected component's D^1/2 1_C is an exact null vector
+//     and is kept out of the Krylov space (as S^-1's eigenvalue 1 / shift it would swamp the
+//     others in rounding), and a node without edges is its own eigenvector with eigenvalue 1
+//     (the Krylov vectors are exactly 0 there). When the nodes with edges are fewer than
+//     count + 4 * block_size, the problem is solved densely on those nodes instead.
+//     Results: eigenvalues ascending (the Rayleigh quotients), the first 0 with v constant on a
+//     connected graph (one 0 per component, ordered by their lowest node); v^T D v = 1; each
+//     vector's largest-magnitude entry is positive (fixing the sign makes output reproducible).
+//     Degree floor: a degree below 1e-12 times the largest degree (1 if no node has an edge) is
+//     raised to that floor, in both D - W and D. Without it D - W and D would share a null
+//     vector at a node without edges; with it that node has eigenvalue 1 and L_sym stays
+//     positive semi-definite. (A node with a tiny nonzero degree is nearly decoupled, and its
+//     entries v_i = u_i / sqrt(d_i) are correspondingly ill-determined.)
 //     The factorisation is Eigen's SimplicialLLT (MPL2). SuiteSparse/CHOLMOD is not used: Debian
 //     builds libcholmod with its GPL modules, and this project links no GPL code. The fill-reducing
 //     order is Eigen's AMD unless the caller gives one; on a grid, GridNestedDissectionOrder gives
@@ -41,7 +48,7 @@
 //     to [0, 1] by its own minimum and maximum as gPb does, are differentiated across each
 //     orientation with a Gaussian derivative filter of `derivative_sigma` (steered exactly from
 //     the x and y derivatives of an isotropic Gaussian; borders replicate), and
-//         sPb_theta(p) = sum_k (1 / sqrt(lambda_k)) |d/dn_theta v_k(p)|  /  (B * sum_k 1/sqrt(lambda_k))
+//         sPb_theta(p) = sum_k w_k |d/dn_theta v_k(p)| / (B * sum_k w_k),  w_k = 1 / sqrt(lambda_k)
 //     where B is the largest response the discrete filter can give to any image with values in
 //     [0, 1] (the sum of its positive taps, largest over the orientations used). So sPb is in
 //     [0, 1] by construction, with no per-image maximum: 1 would mean every eigenvector steps
@@ -50,12 +57,13 @@
 //     weights (exactly separate components would otherwise get an infinite weight).
 //
 // Conventions. Images are CV_32FC1 grids, x right (columns), y down (rows); pixel (x, y) is node
-// y * width + x. The edge map holds values in [0, 1]. Angles follow lib/boundary/oriented_gradient.h:
-// theta is the orientation of the EDGE, counter-clockwise on screen from the +x axis, the edge
-// running along (cos theta, -sin theta) in (x, y); orientation o of num_orientations has
-// theta_o = o * pi / num_orientations, so o = 0 is a horizontal edge and o = num_orientations / 2
-// a vertical one (theta = pi/2). The derivative is taken along the edge's normal
-// (sin theta, cos theta). Radii and sigmas are in grid pixels. All outputs have the input's size.
+// y * width + x. The edge map holds values in [0, 1]. Angles follow
+// lib/boundary/oriented_gradient.h: theta is the orientation of the EDGE, counter-clockwise on
+// screen from the +x axis, the edge running along (cos theta, -sin theta) in (x, y);
+// orientation o of num_orientations has theta_o = o * pi / num_orientations, so o = 0 is a
+// horizontal edge and o = num_orientations / 2 a vertical one (theta = pi/2). The derivative is
+// taken along the edge's normal (sin theta, cos theta). Radii and sigmas are in grid pixels. All
+// outputs have the input's size.
 //
 // Cost, one core of the project's VM, default options, a synthetic scene edge map (see the
 // report in tests/boundary/spectral_test.cc for how it is made):
@@ -99,10 +107,11 @@ struct AffinityOptions {
 };
 
 // The intervening-contour affinity W of `edge_strength` (CV_32FC1, non-empty, every value finite
-// and in [0, 1]): n x n, n = rows * cols, column-major, compressed, sorted, exactly symmetric,
-// no diagonal entries. InvalidArgument on a bad image or options.
-StatusOr<Eigen::SparseMatrix<double>> InterveningContourAffinity(const cv::Mat& edge_strength,
-                                                                 const AffinityOptions& options = {});
+// and in [0, 1]; values up to 1e-5 outside, as resampling rounding leaves, are clamped): n x n,
+// n = rows * cols, column-major, compressed, sorted, exactly symmetric, no diagonal entries.
+// InvalidArgument on a bad image or options.
+StatusOr<Eigen::SparseMatrix<double>> InterveningContourAffinity(
+    const cv::Mat& edge_strength, const AffinityOptions& options = {});
 
 // A nested-dissection elimination order for a width x height grid graph whose edges join pixels
 // within Euclidean distance `radius` (so no edge spans more than floor(radius) rows or columns):
@@ -116,24 +125,26 @@ struct EigenSolverOptions {
   // Stop when every wanted pair has ||L_sym u - mu u|| <= tolerance, ||u|| = 1 (L_sym's
   // eigenvalues lie in [0, 2]). Unitless, in [1e-13, 1e-1]. Default 1e-6: the eigenvector error
   // is about residual / gap, and the smallest eigenvalues of a 160x120 image graph are 1e-6 to
-  // 1e-2 apart, so mixing stays within near-degenerate groups, which sPb does not see.
+  // 1e-2 apart, so mixing stays within near-degenerate groups, whose sum sPb hardly changes.
+  // Each factor 100 tighter costs ~2-3 more block steps (~10% of the solve).
   double tolerance = 1e-6;
   // Most block Lanczos steps (each applies the factored inverse to one block). Reaching it is
-  // an Internal error. Count, >= 1. Default 200 (a 160x120 image graph needs ~15-30).
+  // an Internal error. Count, >= 1. Default 200 (a 160x120 image graph needs ~20).
   int max_iterations = 200;
-  // Vectors per block. Count, in [1, 16]. Default 4: the block solve streams the factor once per
-  // block, so larger blocks cost less per vector, but a block Krylov space needs more vectors
-  // than a single-vector one for the same accuracy; 4 is the fastest at 160x120.
+  // Vectors per block. Count, in [1, 16]. Default 2. A block solve streams the factor once, so
+  // larger blocks cost less per vector, but a block Krylov space needs more vectors for the same
+  // accuracy and more reorthogonalisation: at 160x120, 18-21 steps of 2 (36-42 solves) beat
+  // 14 steps of 4 (56) by ~25%. 1 is as fast but finds only one vector of a repeated pair.
   int block_size = 2;
-  // Krylov basis vectors held before a thick restart; raised to count + 2 * block_size when
-  // smaller, capped at the node count. Count, >= 3 * block_size. Default 48: about 2.5x the
-  // 17 vectors sPb wants, the usual Krylov-Schur proportion; larger bases cost
-  // reorthogonalisation (quadratic in the basis size) faster than they save steps.
+  // Krylov basis vectors held before a thick restart; raised to count + 4 * block_size when
+  // smaller (a restart that keeps little more than the wanted vectors stalls), capped at the
+  // node count. Count, in [1, 1024]. Default 48: a 160x120 image graph converges within it,
+  // without restarting; reorthogonalisation grows with the square of the basis size.
   int max_basis_size = 48;
   // L_sym + shift * I is factored (the shift-invert pole is -shift). Unitless, in (0, 1e-2].
-  // Default 1e-8: well below the wanted eigenvalues (>= ~1e-7 even for small regions walled by
-  // full-strength contours at rho = 0.1), so their relative gaps are unchanged, and well above
-  // the factorisation's rounding (~1e-13), so the factor is safely positive definite.
+  // Default 1e-8: well below the wanted eigenvalues (>= ~1e-7 even for half the image walled
+  // off by a full-strength contour at rho = 0.1), so their relative gaps are unchanged, and well
+  // above the factorisation's rounding (~1e-13), so the factor is safely positive definite.
   double shift = 1e-8;
   // Seed of the start block (standard normal entries from hs::Rng). Default 1.
   uint64_t seed = 1;
@@ -153,7 +164,7 @@ struct EigenSolverSummary {
   int basis_size = 0;            // Krylov basis capacity used
   int block_size = 0;
   int64_t factor_nonzeros = 0;   // entries of the Cholesky factor (0 when solved densely)
-  int null_vectors = 0;          // returned pairs that were exact null vectors (see above)
+  int null_vectors = 0;          // returned pairs set aside as exact null vectors (see above)
   bool dense = false;            // true when the graph was small enough to solve densely
 };
 
@@ -200,8 +211,8 @@ struct SpectralBoundaries {
   EigenSolverSummary solver;
 };
 
-// sPb of `edge_strength` (CV_32FC1, non-empty, finite, in [0, 1], at least num_vectors + 1
-// pixels). The grid elimination order is GridNestedDissectionOrder's. Errors: InvalidArgument
+// sPb of `edge_strength` (CV_32FC1, non-empty, finite, in [0, 1] as for
+// InterveningContourAffinity, at least num_vectors + 1 pixels). The grid elimination order is GridNestedDissectionOrder's. Errors: InvalidArgument
 // naming edge_strength or the option field; Internal from the eigen-solver.
 StatusOr<SpectralBoundaries> ComputeSpectralBoundaries(const cv::Mat& edge_strength,
                                                        const SpectralOptions& options = {});

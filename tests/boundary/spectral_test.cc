@@ -69,6 +69,8 @@ SparseMatrixD UniformGrid(int width, int height) {
   return w;
 }
 
+cv::Mat SceneEdges(int width, int height, uint64_t seed);
+
 Eigen::VectorXd Degrees(const SparseMatrixD& w) {
   return Eigen::MatrixXd(w).rowwise().sum();
 }
@@ -185,6 +187,22 @@ TEST(SpectralSolverTest, AmdOrderAndBlockSizesGiveTheSameEigenvalues) {
   }
 }
 
+TEST(SpectralSolverTest, AmdAndNestedDissectionFillAlike) {
+  // A 60 x 45 image graph: both orders give factors of similar size (a wrong or degraded
+  // ordering is several times larger), and the same eigenvalues.
+  const StatusOr<SparseMatrixD> w = InterveningContourAffinity(SceneEdges(60, 45, 2), {});
+  ASSERT_TRUE(w.ok());
+  const StatusOr<std::vector<int>> order = GridNestedDissectionOrder(60, 45, 1.5);
+  ASSERT_TRUE(order.ok());
+  const StatusOr<GeneralizedEigenResult> nd = SmallestGeneralizedEigenvectors(*w, 9, {}, *order);
+  const StatusOr<GeneralizedEigenResult> amd = SmallestGeneralizedEigenvectors(*w, 9, {});
+  ASSERT_TRUE(nd.ok() && amd.ok());
+  EXPECT_LT(amd->summary.factor_nonzeros, 1.5 * nd->summary.factor_nonzeros);
+  EXPECT_LT(nd->summary.factor_nonzeros, 1.5 * amd->summary.factor_nonzeros);
+  // Both within the default tolerance 1e-6 of L_sym's eigenvalues.
+  for (int k = 0; k < 9; ++k) EXPECT_NEAR(nd->eigenvalues[k], amd->eigenvalues[k], 2e-6);
+}
+
 TEST(SpectralSolverTest, FindsRepeatedEigenvalues) {
   // 9 x 9 grid: the x <-> y mirror gives every mode (p, q), p != q, a twin (q, p).
   const SparseMatrixD w = UniformGrid(9, 9);
@@ -224,7 +242,9 @@ TEST(SpectralSolverTest, ComponentsAndIsolatedNodes) {
   const SparseMatrixD b = RandomGridGraph(6, 5, 1.5, 22);
   std::vector<Eigen::Triplet<double>> triplets;
   for (int j = 0; j < 30; ++j) {
-    for (SparseMatrixD::InnerIterator it(a, j); it; ++it) triplets.emplace_back(it.index(), j, it.value());
+    for (SparseMatrixD::InnerIterator it(a, j); it; ++it) {
+      triplets.emplace_back(it.index(), j, it.value());
+    }
     for (SparseMatrixD::InnerIterator it(b, j); it; ++it) {
       triplets.emplace_back(it.index() + 30, j + 30, it.value());
     }
@@ -249,6 +269,45 @@ TEST(SpectralSolverTest, ComponentsAndIsolatedNodes) {
   EXPECT_LT(result->eigenvalues[4], 0.9);
   for (int k = 0; k < 5; ++k) EXPECT_NEAR(result->eigenvectors(60, k), 0.0, 1e-8) << "pair " << k;
   EXPECT_LE(result->summary.max_residual, options.tolerance);
+  EXPECT_FALSE(result->summary.dense);
+  EXPECT_EQ(result->summary.null_vectors, 2);
+}
+
+TEST(SpectralSolverTest, MoreComponentsThanWanted) {
+  // 50 separate pairs of nodes: the 5 smallest are 5 of the 50 null vectors, one per pair (the
+  // first pairs, by lowest node), found without iterating.
+  std::vector<Eigen::Triplet<double>> triplets;
+  for (int p = 0; p < 50; ++p) {
+    triplets.emplace_back(2 * p, 2 * p + 1, 0.5 + 0.01 * p);
+    triplets.emplace_back(2 * p + 1, 2 * p, 0.5 + 0.01 * p);
+  }
+  SparseMatrixD w(100, 100);
+  w.setFromTriplets(triplets.begin(), triplets.end());
+  const StatusOr<GeneralizedEigenResult> result = SmallestGeneralizedEigenvectors(w, 5, {});
+  ASSERT_TRUE(result.ok()) << result.status().ToString();
+  EXPECT_EQ(result->summary.null_vectors, 5);
+  EXPECT_EQ(result->summary.iterations, 0);
+  for (int k = 0; k < 5; ++k) {
+    EXPECT_NEAR(result->eigenvalues[k], 0.0, 1e-15);
+    // Pair k: both nodes 1 / sqrt(2 w), v^T D v = 1; 0 elsewhere.
+    const double value = 1.0 / std::sqrt(2.0 * (0.5 + 0.01 * k));
+    for (int i = 0; i < 100; ++i) {
+      EXPECT_NEAR(result->eigenvectors(i, k), i / 2 == k ? value : 0.0, 1e-15) << k << " " << i;
+    }
+  }
+}
+
+TEST(SpectralSolverTest, EdgelessGraph) {
+  // Every node is isolated: eigenvalue 1 each (the degree floor is 1 here), unit vectors, and
+  // no dense problem of the graph's size.
+  const SparseMatrixD w(20000, 20000);
+  const StatusOr<GeneralizedEigenResult> result = SmallestGeneralizedEigenvectors(w, 3, {});
+  ASSERT_TRUE(result.ok()) << result.status().ToString();
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(result->eigenvalues[k], 1.0, 1e-15);
+    EXPECT_EQ(result->eigenvectors(k, k), 1.0);
+    EXPECT_EQ(result->eigenvectors.col(k).cwiseAbs().sum(), 1.0);
+  }
 }
 
 TEST(SpectralSolverTest, ReportsNonConvergence) {
@@ -307,7 +366,8 @@ TEST(SpectralSolverTest, RejectsBadInput) {
   ExpectInvalid(with([](EigenSolverOptions& o) { o.max_iterations = 0; }), "max_iterations");
   ExpectInvalid(with([](EigenSolverOptions& o) { o.block_size = 0; }), "block_size");
   ExpectInvalid(with([](EigenSolverOptions& o) { o.block_size = 17; }), "block_size");
-  ExpectInvalid(with([](EigenSolverOptions& o) { o.max_basis_size = 5; }), "max_basis_size");
+  ExpectInvalid(with([](EigenSolverOptions& o) { o.max_basis_size = 0; }), "max_basis_size");
+  ExpectInvalid(with([](EigenSolverOptions& o) { o.max_basis_size = 5000; }), "max_basis_size");
   ExpectInvalid(with([](EigenSolverOptions& o) { o.shift = 0.0; }), "shift");
   ExpectInvalid(with([](EigenSolverOptions& o) { o.shift = 0.5; }), "shift");
 }
@@ -378,6 +438,12 @@ TEST(SpectralAffinityTest, RejectsBadInput) {
   cv::Mat nan = Constant(4, 4, 0.5f);
   nan.at<float>(0, 3) = std::numeric_limits<float>::quiet_NaN();
   ExpectInvalid(InterveningContourAffinity(nan, {}).status(), "edge_strength");
+  // Rounding-level excess, as a resize leaves, is accepted and clamped to 1.
+  cv::Mat rounded = Constant(4, 4, 0.5f);
+  rounded.at<float>(1, 1) = 1.0f + 1e-6f;
+  const StatusOr<SparseMatrixD> clamped = InterveningContourAffinity(rounded, {});
+  ASSERT_TRUE(clamped.ok()) << clamped.status().ToString();
+  EXPECT_DOUBLE_EQ(clamped->coeff(4, 5), std::exp(-1.0 / 0.1));
   AffinityOptions options;
   options.radius = 0.5;
   ExpectInvalid(InterveningContourAffinity(Constant(4, 4, 0.f), options).status(), "radius");
@@ -441,7 +507,8 @@ TEST(SpectralBoundariesTest, VerticalLineSplitsTheGraph) {
       for (int x = 0; x < width; ++x) {
         if (std::abs(x - line) <= 1) continue;
         const float v = v2.at<float>(y, x);
-        EXPECT_EQ(v > 0, (x < line) == (left > 0)) << "radius " << radius << " at " << x << ", " << y;
+        EXPECT_EQ(v > 0, (x < line) == (left > 0))
+            << "radius " << radius << " at " << x << ", " << y;
       }
     }
 
@@ -502,7 +569,8 @@ cv::Mat SceneEdges(int width, int height, uint64_t seed) {
     for (int x = 0; x < width; ++x) e.at<float>(y, x) = static_cast<float>(rng.Uniform(0.0, 0.1));
   }
   for (int r = 0; r < 6; ++r) {
-    const int x0 = static_cast<int>(rng.UniformInt(width / 2)), y0 = static_cast<int>(rng.UniformInt(height / 2));
+    const int x0 = static_cast<int>(rng.UniformInt(width / 2));
+    const int y0 = static_cast<int>(rng.UniformInt(height / 2));
     const int x1 = x0 + 4 + static_cast<int>(rng.UniformInt(width / 2 - 4));
     const int y1 = y0 + 4 + static_cast<int>(rng.UniformInt(height / 2 - 4));
     const float strength = static_cast<float>(rng.Uniform(0.3, 1.0));
@@ -563,6 +631,23 @@ TEST(SpectralBoundariesTest, Deterministic) {
                           a->eigenvectors[k].total() * sizeof(float)),
               0)
         << "eigenvector " << k;
+  }
+}
+
+TEST(SpectralBoundariesTest, SaturatedMapWithTinyRho) {
+  // exp(-1 / 1e-3) underflows to 0: no pixel has an edge. The call stays cheap and valid.
+  SpectralOptions options;
+  options.affinity.rho = 1e-3;
+  const StatusOr<SpectralBoundaries> result =
+      ComputeSpectralBoundaries(Constant(160, 120, 1.0f), options);
+  ASSERT_TRUE(result.ok()) << result.status().ToString();
+  EXPECT_TRUE(result->solver.dense);
+  for (const double lambda : result->eigenvalues) EXPECT_NEAR(lambda, 1.0, 1e-15);
+  for (const cv::Mat& r : result->responses) {
+    double lo, hi;
+    cv::minMaxLoc(r, &lo, &hi);
+    EXPECT_GE(lo, 0.0);
+    EXPECT_LE(hi, 1.0);
   }
 }
 
