@@ -172,7 +172,11 @@ StatusOr<cv::Mat> RenderBoundaryView(const StageContext& context, const std::str
   HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetStageKey(*context.experiment, context.experiment_dir));
   HS_ASSIGN_OR_RETURN(StageKey maps_key, BoundariesStageKey(context));
   holiscene::Frame frame;
-  HS_RETURN_IF_ERROR(store.Get(dataset.ItemKey(frame_id), &frame));
+  const Status got_frame = store.Get(dataset.ItemKey(frame_id), &frame);
+  if (got_frame.IsNotFound())
+    return Status::NotFound(fmt::format("frame '{}' is not in the dataset stage {} (hs-import first?)",
+                                        frame_id, dataset.ToString()));
+  HS_RETURN_IF_ERROR(got_frame);
   holiscene::BoundaryMaps stored;
   const Status got = store.Get(maps_key.ItemKey(frame_id), &stored);
   if (got.IsNotFound())
