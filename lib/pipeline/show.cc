@@ -58,15 +58,25 @@ cv::Scalar ClassColor(int class_id) {
   return cv::Scalar(c[0], c[1], c[2]);
 }
 
+namespace {
+
+// The dataset's frame `frame_id`, or NotFound saying so.
+Status GetFrame(ArtifactStore& store, const StageKey& dataset, const std::string& frame_id,
+                holiscene::Frame* frame) {
+  const Status got = store.Get(dataset.ItemKey(frame_id), frame);
+  if (got.IsNotFound())
+    return Status::NotFound(fmt::format("frame '{}' is not in the dataset stage {} (hs-import first?)",
+                                        frame_id, dataset.ToString()));
+  return got;
+}
+
+}  // namespace
+
 StatusOr<cv::Mat> RenderFrameView(const StageContext& context, const std::string& frame_id) {
   ArtifactStore& store = *context.store;
   HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetStageKey(*context.experiment, context.experiment_dir));
   holiscene::Frame frame;
-  const Status got = store.Get(dataset.ItemKey(frame_id), &frame);
-  if (got.IsNotFound())
-    return Status::NotFound(fmt::format("frame '{}' is not in the dataset stage {} (hs-import first?)",
-                                        frame_id, dataset.ToString()));
-  HS_RETURN_IF_ERROR(got);
+  HS_RETURN_IF_ERROR(GetFrame(store, dataset, frame_id, &frame));
   HS_ASSIGN_OR_RETURN(cv::Mat rgb, RgbOf(frame));
   cv::Mat left;
   cv::cvtColor(rgb, left, cv::COLOR_RGB2BGR);
@@ -172,11 +182,7 @@ StatusOr<cv::Mat> RenderBoundaryView(const StageContext& context, const std::str
   HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetStageKey(*context.experiment, context.experiment_dir));
   HS_ASSIGN_OR_RETURN(StageKey maps_key, BoundariesStageKey(context));
   holiscene::Frame frame;
-  const Status got_frame = store.Get(dataset.ItemKey(frame_id), &frame);
-  if (got_frame.IsNotFound())
-    return Status::NotFound(fmt::format("frame '{}' is not in the dataset stage {} (hs-import first?)",
-                                        frame_id, dataset.ToString()));
-  HS_RETURN_IF_ERROR(got_frame);
+  HS_RETURN_IF_ERROR(GetFrame(store, dataset, frame_id, &frame));
   holiscene::BoundaryMaps stored;
   const Status got = store.Get(maps_key.ItemKey(frame_id), &stored);
   if (got.IsNotFound())
