@@ -44,6 +44,8 @@ const std::vector<std::string> kDepthChannels = {"depth", "normal"};
 struct GpbWorkspace {
   OrientedGradientWorkspace gradients;
   OrientedGradients scratch;
+  SpectralWorkspace spectral;  // both modalities' grids have one size: one workspace serves
+  SpectralBoundaries spectral_out;
   cv::Mat mean, best, grid;
 };
 
@@ -105,7 +107,8 @@ Status AddSpectralCue(const GpbOptions& options, GpbWorkspace& ws, BoundaryCues*
   SpectralOptions spectral;
   spectral.num_vectors = options.num_eigenvectors;
   spectral.num_orientations = options.num_orientations;
-  HS_ASSIGN_OR_RETURN(SpectralBoundaries result, ComputeSpectralBoundaries(grid, spectral));
+  HS_RETURN_IF_ERROR(ComputeSpectralBoundaries(grid, spectral, ws.spectral, &ws.spectral_out));
+  const SpectralBoundaries& result = ws.spectral_out;
   cues->names.push_back("spectral");
   cues->responses.emplace_back();
   std::vector<cv::Mat>& per_orientation = cues->responses.back();

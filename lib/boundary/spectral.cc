@@ -6,7 +6,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <initializer_list>
 #include <limits>
+#include <memory>
 #include <numbers>
 #include <string>
 #include <utility>
@@ -20,7 +22,8 @@
 
 namespace hs {
 
-namespace {
+// Internal, but named: SpectralWorkspace::Buffers (external linkage) holds these types.
+namespace spectral_internal {
 
 using SparseMatrixD = Eigen::SparseMatrix<double>;
 
@@ -110,15 +113,23 @@ Status CheckEdgeStrength(const cv::Mat& edge_strength) {
   return Status::OK();
 }
 
-// The affinity of a checked image with checked options.
-SparseMatrixD BuildAffinity(const cv::Mat& edge_strength, const AffinityOptions& options) {
+// Scratch of the affinity build, kept by a workspace.
+struct AffinityScratch {
+  std::vector<float> edges;    // the edge map, contiguous
+  std::vector<double> values;  // W per pixel and half-plane offset
+};
+
+// The affinity of a checked image with checked options, into `w` (its storage reused).
+void BuildAffinity(const cv::Mat& edge_strength, const AffinityOptions& options,
+                   AffinityScratch* scratch, SparseMatrixD* w) {
   const int width = edge_strength.cols, height = edge_strength.rows;
   const int n = width * height;
   const std::vector<SegmentOffset> half = HalfPlaneOffsets(options.radius, width);
   const int num_half = static_cast<int>(half.size());
 
   // A contiguous copy, so that the crossed-pixel offsets are plain index offsets.
-  std::vector<float> e(static_cast<size_t>(n));
+  std::vector<float>& e = scratch->edges;
+  e.resize(static_cast<size_t>(n));
   for (int y = 0; y < height; ++y) {
     std::memcpy(e.data() + static_cast<size_t>(y) * width, edge_strength.ptr<float>(y),
                 sizeof(float) * width);
@@ -126,7 +137,8 @@ SparseMatrixD BuildAffinity(const cv::Mat& edge_strength, const AffinityOptions&
 
   // value[p * num_half + o]: W between p and p + offset o (when that pixel exists).
   const double rho = options.rho;
-  std::vector<double> value(static_cast<size_t>(n) * num_half, 0.0);
+  std::vector<double>& value = scratch->values;
+  value.assign(static_cast<size_t>(n) * num_half, 0.0);
   for (int o = 0; o < num_half; ++o) {
     const SegmentOffset& s = half[o];
     const int x_begin = std::max(0, -s.dx), x_end = std::min(width, width - s.dx);
@@ -154,32 +166,35 @@ SparseMatrixD BuildAffinity(const cv::Mat& edge_strength, const AffinityOptions&
     return a.dy != b.dy ? a.dy < b.dy : a.dx < b.dx;
   });
 
-  SparseMatrixD w(n, n);
-  std::vector<int> starts(static_cast<size_t>(n) + 1, 0);
-  std::vector<int> rows;
-  std::vector<double> vals;
-  rows.reserve(static_cast<size_t>(n) * full.size());
-  vals.reserve(static_cast<size_t>(n) * full.size());
-  for (int y = 0; y < height; ++y) {
-    for (int x = 0; x < width; ++x) {
-      const int j = y * width + x;
-      for (const FullOffset& f : full) {
-        const int xi = x + f.dx, yi = y + f.dy;
-        if (xi < 0 || xi >= width || yi < 0 || yi >= height) continue;
-        const int i = yi * width + xi;
-        // The pair's value is stored at its half-plane start: i for a mirrored offset.
-        const int start = f.mirrored ? i : j;
-        rows.push_back(i);
-        vals.push_back(value[static_cast<size_t>(start) * num_half + f.half_index]);
+  // Two passes over the same loops: the column sizes, then the entries.
+  const auto for_each_entry = [&](auto&& visit) {
+    for (int y = 0; y < height; ++y) {
+      for (int x = 0; x < width; ++x) {
+        const int j = y * width + x;
+        for (const FullOffset& f : full) {
+          const int xi = x + f.dx, yi = y + f.dy;
+          if (xi < 0 || xi >= width || yi < 0 || yi >= height) continue;
+          const int i = yi * width + xi;
+          // The pair's value is stored at its half-plane start: i for a mirrored offset.
+          const int start = f.mirrored ? i : j;
+          visit(j, i, value[static_cast<size_t>(start) * num_half + f.half_index]);
+        }
       }
-      starts[static_cast<size_t>(j) + 1] = static_cast<int>(rows.size());
     }
-  }
-  w.resizeNonZeros(static_cast<Eigen::Index>(rows.size()));
-  std::copy(starts.begin(), starts.end(), w.outerIndexPtr());
-  std::copy(rows.begin(), rows.end(), w.innerIndexPtr());
-  std::copy(vals.begin(), vals.end(), w.valuePtr());
-  return w;
+  };
+  w->resize(n, n);
+  int* starts = w->outerIndexPtr();
+  std::fill(starts, starts + n + 1, 0);
+  for_each_entry([&](int j, int, double) { ++starts[j + 1]; });
+  for (int j = 0; j < n; ++j) starts[j + 1] += starts[j];
+  w->resizeNonZeros(starts[n]);
+  int* rows = w->innerIndexPtr();
+  double* vals = w->valuePtr();
+  int p = 0;
+  for_each_entry([&](int, int i, double v) {
+    rows[p] = i;
+    vals[p++] = v;
+  });
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -244,6 +259,9 @@ struct ShiftedLaplacian {
   std::vector<int> l_run_length;
   std::vector<double> l_vals;
   std::vector<double> l_inv_diag;
+  // Scratch of the build.
+  Eigen::VectorXd degree;
+  Eigen::VectorXd self_loop;
 };
 
 int FindRoot(std::vector<int>& parent, int i) {
@@ -310,8 +328,10 @@ void BuildShiftedLaplacian(const SparseMatrixD& w, std::span<const int> order, d
   for (int k = 0; k < n; ++k) op->old_of_new[k] = order.empty() ? k : order[k];
   for (int k = 0; k < n; ++k) op->new_of_old[op->old_of_new[k]] = k;
 
-  Eigen::VectorXd degree = Eigen::VectorXd::Zero(n);
-  Eigen::VectorXd self_loop = Eigen::VectorXd::Zero(n);
+  Eigen::VectorXd& degree = op->degree;
+  Eigen::VectorXd& self_loop = op->self_loop;
+  degree.setZero(n);
+  self_loop.setZero(n);
   for (int j = 0; j < n; ++j) {
     for (SparseMatrixD::InnerIterator it(w, j); it; ++it) {
       degree[j] += it.value();
@@ -372,10 +392,18 @@ void BuildShiftedLaplacian(const SparseMatrixD& w, std::span<const int> order, d
   }
 }
 
-Status FactorShiftedLaplacian(ShiftedLaplacian* op) {
-  // Upper + natural order: Eigen reads the matrix in place (no ordering, no copy).
-  Eigen::SimplicialLLT<SparseMatrixD, Eigen::Upper, Eigen::NaturalOrdering<int>> llt;
-  llt.compute(op->upper);
+// Upper + natural order: Eigen reads the matrix in place (no ordering, no copy).
+using Cholesky = Eigen::SimplicialLLT<SparseMatrixD, Eigen::Upper, Eigen::NaturalOrdering<int>>;
+
+// Factors op->upper with `llt`, whose symbolic analysis is redone unless *analyzed says it
+// holds that of op->upper's pattern already, and copies the factor into op's runs.
+Status FactorShiftedLaplacian(ShiftedLaplacian* op, Cholesky* llt_in, bool* analyzed) {
+  Cholesky& llt = *llt_in;
+  if (!*analyzed) {
+    llt.analyzePattern(op->upper);
+    *analyzed = true;
+  }
+  llt.factorize(op->upper);
   if (llt.info() != Eigen::Success) {
     return Status::Internal(
         "eigen solver: Cholesky factorisation of L_sym + shift * I failed (not positive "
@@ -568,33 +596,54 @@ struct RitzPairs {
   std::vector<double> residuals;
 };
 
-// Rayleigh quotients and residuals ||L_sym u - mu u|| of the columns of u (normalised here).
-RitzPairs EvaluatePairs(const ShiftedLaplacian& op, Eigen::MatrixXd u) {
+// Normalises the columns of pairs->vectors and sets their Rayleigh quotients and residuals
+// ||L_sym u - mu u||. `lu` is scratch.
+void EvaluatePairs(const ShiftedLaplacian& op, RitzPairs* pairs, Eigen::MatrixXd* lu) {
+  Eigen::MatrixXd& u = pairs->vectors;
   for (int k = 0; k < u.cols(); ++k) u.col(k).normalize();
-  Eigen::MatrixXd lu = op.upper.selfadjointView<Eigen::Upper>() * u;
-  lu -= op.shift * u;
-  RitzPairs out;
-  out.values.resize(u.cols());
-  out.residuals.resize(static_cast<size_t>(u.cols()));
+  lu->noalias() = op.upper.selfadjointView<Eigen::Upper>() * u;
+  *lu -= op.shift * u;
+  pairs->values.resize(u.cols());
+  pairs->residuals.resize(static_cast<size_t>(u.cols()));
   for (int k = 0; k < u.cols(); ++k) {
-    const double mu = u.col(k).dot(lu.col(k));
-    out.values[k] = mu;
-    out.residuals[static_cast<size_t>(k)] = (lu.col(k) - mu * u.col(k)).norm();
+    const double mu = u.col(k).dot(lu->col(k));
+    pairs->values[k] = mu;
+    pairs->residuals[static_cast<size_t>(k)] = (lu->col(k) - mu * u.col(k)).norm();
   }
+}
+
+RitzPairs EvaluatePairs(const ShiftedLaplacian& op, Eigen::MatrixXd u) {
+  RitzPairs out;
   out.vectors = std::move(u);
+  Eigen::MatrixXd lu;
+  EvaluatePairs(op, &out, &lu);
   return out;
 }
 
+// What the solver keeps between calls: the operator, the factorisation (with its symbolic
+// analysis) and the iteration's buffers, so that a call on a graph of the same pattern
+// allocates (and first-touches) almost nothing.
+struct SolverWorkspace {
+  ShiftedLaplacian op;
+  Cholesky llt;
+  bool analyzed = false;  // llt holds the symbolic analysis of op.upper's pattern
+  Eigen::MatrixXd v, h, z, band, lu;
+  std::vector<double> block;
+  RitzPairs converged;   // the Lanczos pairs
+  RitzPairs candidates;  // everything Finish chooses from
+};
+
 struct LanczosOutcome {
-  RitzPairs pairs;
   int iterations = 0;
   int restarts = 0;
   int basis_size = 0;
 };
 
-// The `count` smallest eigenpairs of L_sym on the complement of op.null_vectors.
-StatusOr<LanczosOutcome> RunBlockLanczos(const ShiftedLaplacian& op, int count,
-                                         const EigenSolverOptions& options) {
+// The `count` smallest eigenpairs of L_sym on the complement of op.null_vectors and of the
+// isolated nodes' unit vectors, into ws->converged.
+StatusOr<LanczosOutcome> RunBlockLanczos(int count, const EigenSolverOptions& options,
+                                         SolverWorkspace* ws) {
+  const ShiftedLaplacian& op = ws->op;
   const Eigen::MatrixXd& locked = op.null_vectors;
   const int n = op.n;
   const int b = options.block_size;
@@ -607,12 +656,18 @@ StatusOr<LanczosOutcome> RunBlockLanczos(const ShiftedLaplacian& op, int count,
   const double norm_bound = 2.0 + op.shift;
 
   Rng rng(options.seed);
-  Eigen::MatrixXd v(n, cap), restart_band;
-  Eigen::MatrixXd h = Eigen::MatrixXd::Zero(cap, cap);  // Arnoldi columns: A V = V H + residual
-  Eigen::MatrixXd z(n, b), coeff, r;
+  Eigen::MatrixXd& v = ws->v;
+  Eigen::MatrixXd& restart_band = ws->band;
+  Eigen::MatrixXd& h = ws->h;  // Arnoldi columns: A V = V H + residual
+  Eigen::MatrixXd& z = ws->z;
+  v.resize(n, cap);
+  h.setZero(cap, cap);
+  z.resize(n, b);
+  Eigen::MatrixXd coeff, r;
   Eigen::VectorXd theta;
   Eigen::MatrixXd ritz;
-  std::vector<double> block(static_cast<size_t>(n) * b);
+  std::vector<double>& block = ws->block;
+  block.resize(static_cast<size_t>(n) * b);
 
   for (int i = 0; i < n; ++i) {
     for (int c = 0; c < b; ++c) z(i, c) = rng.Normal();
@@ -687,12 +742,12 @@ StatusOr<LanczosOutcome> RunBlockLanczos(const ShiftedLaplacian& op, int count,
         }
       }
       if (converged) {
-        RitzPairs pairs = EvaluatePairs(op, v.leftCols(k) * ritz.rightCols(count));
+        RitzPairs& pairs = ws->converged;
+        pairs.vectors.resize(n, count);
+        pairs.vectors.noalias() = v.leftCols(k) * ritz.rightCols(count);
+        EvaluatePairs(op, &pairs, &ws->lu);
         const double worst = *std::max_element(pairs.residuals.begin(), pairs.residuals.end());
-        if (worst <= options.tolerance) {
-          outcome.pairs = std::move(pairs);
-          return outcome;
-        }
+        if (worst <= options.tolerance) return outcome;
         bound_scale *= 0.1;
       }
 
@@ -750,17 +805,19 @@ StatusOr<RitzPairs> SolveDense(const ShiftedLaplacian& op, int count) {
   const int wanted = std::min(count, m);
   Eigen::MatrixXd u = Eigen::MatrixXd::Zero(n, wanted);
   for (int a = 0; a < m; ++a) u.row(new_of_active[a]) = eig.eigenvectors().row(a).head(wanted);
-  return EvaluatePairs(op, u);
+  return EvaluatePairs(op, std::move(u));
 }
 
-// The `count` smallest of `pairs`, sorted, signs fixed, in the caller's order and generalized.
-GeneralizedEigenResult Finish(const ShiftedLaplacian& op, const RitzPairs& pairs, int count) {
+// The `count` smallest of `pairs`, sorted, signs fixed, in the caller's order and generalized,
+// into out's eigenvalues, eigenvectors and summary residuals.
+void Finish(const ShiftedLaplacian& op, const RitzPairs& pairs, int count,
+            GeneralizedEigenResult* result) {
   const int n = op.n;
   std::vector<int> rank(static_cast<size_t>(pairs.values.size()));
   for (size_t k = 0; k < rank.size(); ++k) rank[k] = static_cast<int>(k);
   std::stable_sort(rank.begin(), rank.end(),
                    [&](int x, int y) { return pairs.values[x] < pairs.values[y]; });
-  GeneralizedEigenResult out;
+  GeneralizedEigenResult& out = *result;
   out.eigenvalues.resize(count);
   out.eigenvectors.resize(n, count);
   out.summary.residuals.resize(static_cast<size_t>(count));
@@ -788,64 +845,71 @@ GeneralizedEigenResult Finish(const ShiftedLaplacian& op, const RitzPairs& pairs
   out.summary.max_residual =
       count > 0 ? *std::max_element(out.summary.residuals.begin(), out.summary.residuals.end())
                 : 0.0;
-  return out;
 }
 
-RitzPairs Concatenate(RitzPairs a, const RitzPairs& b) {
-  const Eigen::Index n = std::max(a.vectors.rows(), b.vectors.rows());
-  RitzPairs out;
-  out.vectors.resize(n, a.vectors.cols() + b.vectors.cols());
-  out.vectors << a.vectors, b.vectors;
-  out.values.resize(a.values.size() + b.values.size());
-  out.values << a.values, b.values;
-  out.residuals = std::move(a.residuals);
-  out.residuals.insert(out.residuals.end(), b.residuals.begin(), b.residuals.end());
-  return out;
+// `parts` side by side into *out (its storage reused when the sizes repeat).
+void Concatenate(std::initializer_list<const RitzPairs*> parts, int n, RitzPairs* out) {
+  Eigen::Index columns = 0;
+  for (const RitzPairs* p : parts) columns += p->vectors.cols();
+  out->vectors.resize(n, columns);
+  out->values.resize(columns);
+  out->residuals.clear();
+  Eigen::Index at = 0;
+  for (const RitzPairs* p : parts) {
+    const Eigen::Index c = p->vectors.cols();
+    out->vectors.middleCols(at, c) = p->vectors;
+    out->values.segment(at, c) = p->values;
+    out->residuals.insert(out->residuals.end(), p->residuals.begin(), p->residuals.end());
+    at += c;
+  }
 }
 
-// The solver after input checks.
-StatusOr<GeneralizedEigenResult> SolveChecked(const SparseMatrixD& w, int count,
-                                              const EigenSolverOptions& options,
-                                              std::span<const int> order) {
+// The solver after input checks, reusing `ws` (its `analyzed` flag must be cleared by the
+// caller when w's pattern or the order differs from the last call's).
+Status SolveChecked(const SparseMatrixD& w, int count, const EigenSolverOptions& options,
+                    std::span<const int> order, SolverWorkspace* ws,
+                    GeneralizedEigenResult* out) {
   const int n = static_cast<int>(w.rows());
-  ShiftedLaplacian op;
+  ShiftedLaplacian& op = ws->op;
   BuildShiftedLaplacian(w, order, options.shift, count, &op);
   // Isolated nodes' pairs (eigenvalue 1) are known; they displace any others above 1.
   const int num_isolated = static_cast<int>(op.isolated.size());
   Eigen::MatrixXd units = Eigen::MatrixXd::Zero(n, std::min(num_isolated, count));
   for (int k = 0; k < units.cols(); ++k) units(op.isolated[k], k) = 1.0;
-  const RitzPairs unit_pairs = EvaluatePairs(op, units);
+  const RitzPairs unit_pairs = EvaluatePairs(op, std::move(units));
 
   EigenSolverSummary summary;
   summary.block_size = options.block_size;
-  RitzPairs candidates;
   if (n - num_isolated < count + 4 * options.block_size) {
-    HS_ASSIGN_OR_RETURN(RitzPairs pairs, SolveDense(op, count));
-    candidates = Concatenate(std::move(pairs), unit_pairs);
+    HS_ASSIGN_OR_RETURN(const RitzPairs dense, SolveDense(op, count));
+    Concatenate({&dense, &unit_pairs}, n, &ws->candidates);
     summary.dense = true;
   } else {
     const int num_null = static_cast<int>(op.null_vectors.cols());
-    candidates = EvaluatePairs(op, op.null_vectors);
+    RitzPairs null_pairs = EvaluatePairs(op, op.null_vectors);
     // Their eigenvalue is 0 exactly (the Rayleigh quotient is rounding); stating it keeps them
     // first and in component order through the sort.
-    candidates.values.setZero();
+    null_pairs.values.setZero();
     summary.null_vectors = num_null;
     if (num_null < count) {
-      HS_RETURN_IF_ERROR(FactorShiftedLaplacian(&op));
-      HS_ASSIGN_OR_RETURN(LanczosOutcome lanczos, RunBlockLanczos(op, count - num_null, options));
-      candidates = Concatenate(Concatenate(std::move(candidates), lanczos.pairs), unit_pairs);
+      HS_RETURN_IF_ERROR(FactorShiftedLaplacian(&op, &ws->llt, &ws->analyzed));
+      HS_ASSIGN_OR_RETURN(const LanczosOutcome lanczos,
+                          RunBlockLanczos(count - num_null, options, ws));
+      Concatenate({&null_pairs, &ws->converged, &unit_pairs}, n, &ws->candidates);
       summary.iterations = lanczos.iterations;
       summary.restarts = lanczos.restarts;
       summary.operator_applications = lanczos.iterations * options.block_size;
       summary.basis_size = lanczos.basis_size;
       summary.factor_nonzeros = static_cast<int64_t>(op.l_vals.size()) + n;
+    } else {
+      Concatenate({&null_pairs}, n, &ws->candidates);
     }
   }
-  GeneralizedEigenResult out = Finish(op, candidates, count);
-  summary.residuals = std::move(out.summary.residuals);
-  summary.max_residual = out.summary.max_residual;
-  out.summary = std::move(summary);
-  return out;
+  Finish(op, ws->candidates, count, out);
+  summary.residuals = std::move(out->summary.residuals);
+  summary.max_residual = out->summary.max_residual;
+  out->summary = std::move(summary);
+  return Status::OK();
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -902,9 +966,17 @@ void CorrelateColumns(const std::vector<double>& in, int width, int height,
   }
 }
 
-// sPb per orientation from eigenpairs 1..count-1 of `eig` (grid width x height).
-std::vector<cv::Mat> OrientedGradients(const GeneralizedEigenResult& eig, int width, int height,
-                                       const SpectralOptions& options) {
+// Scratch of the gradients, kept by a workspace.
+struct GradientScratch {
+  std::vector<double> acc;  // per orientation, per pixel
+  std::vector<double> vec, smooth, gx, gy;
+};
+
+// sPb per orientation from eigenpairs 1..count-1 of `eig` (grid width x height) into
+// `responses` (images of the right size and type are overwritten in place).
+void OrientedGradients(const GeneralizedEigenResult& eig, int width, int height,
+                       const SpectralOptions& options, GradientScratch* scratch,
+                       std::vector<cv::Mat>* responses) {
   const int n = width * height;
   const int count = static_cast<int>(eig.eigenvalues.size());
   std::vector<double> g, dg;
@@ -930,8 +1002,13 @@ std::vector<cv::Mat> OrientedGradients(const GeneralizedEigenResult& eig, int wi
     bound = std::max(bound, positive);
   }
 
-  std::vector<std::vector<double>> acc(num_o, std::vector<double>(static_cast<size_t>(n), 0.0));
-  std::vector<double> vec(static_cast<size_t>(n)), smooth, gx, gy;
+  std::vector<double>& acc = scratch->acc;
+  acc.assign(static_cast<size_t>(n) * num_o, 0.0);
+  std::vector<double>& vec = scratch->vec;
+  std::vector<double>& smooth = scratch->smooth;
+  std::vector<double>& gx = scratch->gx;
+  std::vector<double>& gy = scratch->gy;
+  vec.resize(static_cast<size_t>(n));
   double weight_sum = 0.0;
   for (int k = 1; k < count; ++k) {
     const double weight = 1.0 / std::sqrt(std::max(eig.eigenvalues[k], kMinWeightEigenvalue));
@@ -947,28 +1024,29 @@ std::vector<cv::Mat> OrientedGradients(const GeneralizedEigenResult& eig, int wi
     CorrelateRows(vec, width, height, g, &smooth);
     CorrelateColumns(smooth, width, height, dg, &gy);
     for (int o = 0; o < num_o; ++o) {
-      double* a = acc[o].data();
+      double* a = acc.data() + static_cast<size_t>(o) * n;
       const double s = sin_o[o], c = cos_o[o];
       for (int i = 0; i < n; ++i) a[i] += scale * std::abs(s * gx[i] + c * gy[i]);
     }
   }
   const double normaliser = 1.0 / (bound * weight_sum);
-  std::vector<cv::Mat> responses;
+  responses->resize(static_cast<size_t>(num_o));
   for (int o = 0; o < num_o; ++o) {
-    cv::Mat image(height, width, CV_32FC1);
+    cv::Mat& image = (*responses)[o];
+    image.create(height, width, CV_32FC1);
     for (int y = 0; y < height; ++y) {
       float* row = image.ptr<float>(y);
-      const double* a = acc[o].data() + static_cast<size_t>(y) * width;
+      const double* a = acc.data() + static_cast<size_t>(o) * n + static_cast<size_t>(y) * width;
       for (int x = 0; x < width; ++x) {
         row[x] = static_cast<float>(std::min(1.0, a[x] * normaliser));
       }
     }
-    responses.push_back(image);
   }
-  return responses;
 }
 
-}  // namespace
+}  // namespace spectral_internal
+
+using namespace spectral_internal;
 
 // ---------------------------------------------------------------------------------------------
 // Public functions.
@@ -987,7 +1065,10 @@ StatusOr<Eigen::SparseMatrix<double>> InterveningContourAffinity(const cv::Mat& 
                                                                  const AffinityOptions& options) {
   HS_RETURN_IF_ERROR(options.Check());
   HS_RETURN_IF_ERROR(CheckEdgeStrength(edge_strength));
-  return BuildAffinity(edge_strength, options);
+  AffinityScratch scratch;
+  SparseMatrixD w;
+  BuildAffinity(edge_strength, options, &scratch, &w);
+  return w;
 }
 
 StatusOr<std::vector<int>> GridNestedDissectionOrder(int width, int height, double radius) {
@@ -1073,7 +1154,10 @@ StatusOr<GeneralizedEigenResult> SmallestGeneralizedEigenvectors(
       }
       seen[i] = 1;
     }
-    return SolveChecked(w, count, options, elimination_order);
+    SolverWorkspace ws;
+    GeneralizedEigenResult out;
+    HS_RETURN_IF_ERROR(SolveChecked(w, count, options, elimination_order, &ws, &out));
+    return out;
   }
   // AMD on the pattern of L_sym: Eigen's minimum degree needs the diagonal present (without
   // it the fill here is ~5x worse). Eigen's orderings return the inverse permutation (position
@@ -1085,7 +1169,10 @@ StatusOr<GeneralizedEigenResult> SmallestGeneralizedEigenvectors(
   Eigen::AMDOrdering<int> amd;
   amd(pattern, amd_order);
   const std::vector<int> order(amd_order.indices().data(), amd_order.indices().data() + n);
-  return SolveChecked(w, count, options, order);
+  SolverWorkspace ws;
+  GeneralizedEigenResult out;
+  HS_RETURN_IF_ERROR(SolveChecked(w, count, options, order, &ws, &out));
+  return out;
 }
 
 Status SpectralOptions::Check() const {
@@ -1107,10 +1194,37 @@ Status SpectralOptions::Check() const {
   return Status::OK();
 }
 
+struct SpectralWorkspace::Buffers {
+  AffinityScratch affinity;
+  SparseMatrixD w;
+  // The elimination order and the grid it is for; solver.analyzed is valid for it.
+  int order_width = 0;
+  int order_height = 0;
+  double order_radius = 0.0;
+  std::vector<int> order;
+  SolverWorkspace solver;
+  GeneralizedEigenResult eig;
+  GradientScratch gradients;
+};
+
+SpectralWorkspace::SpectralWorkspace() : buffers_(std::make_unique<Buffers>()) {}
+SpectralWorkspace::~SpectralWorkspace() = default;
+SpectralWorkspace::SpectralWorkspace(SpectralWorkspace&&) noexcept = default;
+SpectralWorkspace& SpectralWorkspace::operator=(SpectralWorkspace&&) noexcept = default;
+
 StatusOr<SpectralBoundaries> ComputeSpectralBoundaries(const cv::Mat& edge_strength,
                                                        const SpectralOptions& options) {
+  SpectralWorkspace workspace;
+  SpectralBoundaries out;
+  HS_RETURN_IF_ERROR(ComputeSpectralBoundaries(edge_strength, options, workspace, &out));
+  return out;
+}
+
+Status ComputeSpectralBoundaries(const cv::Mat& edge_strength, const SpectralOptions& options,
+                                 SpectralWorkspace& workspace, SpectralBoundaries* out) {
   HS_RETURN_IF_ERROR(options.Check());
   HS_RETURN_IF_ERROR(CheckEdgeStrength(edge_strength));
+  if (out == nullptr) return Status::InvalidArgument("out: null");
   const int width = edge_strength.cols, height = edge_strength.rows;
   const int n = width * height;
   const int count = options.num_vectors + 1;
@@ -1119,28 +1233,38 @@ StatusOr<SpectralBoundaries> ComputeSpectralBoundaries(const cv::Mat& edge_stren
         "num_vectors: {} (+1 constant vector) exceeds the {} pixels of edge_strength",
         options.num_vectors, n));
   }
-  const SparseMatrixD w = BuildAffinity(edge_strength, options.affinity);
-  HS_ASSIGN_OR_RETURN(const std::vector<int> order,
-                      GridNestedDissectionOrder(width, height, options.affinity.radius));
-  HS_ASSIGN_OR_RETURN(GeneralizedEigenResult eig,
-                      SolveChecked(w, count, options.solver, order));
+  if (!workspace.buffers_) workspace.buffers_ = std::make_unique<SpectralWorkspace::Buffers>();
+  SpectralWorkspace::Buffers& buf = *workspace.buffers_;
 
-  SpectralBoundaries out;
-  out.solver = eig.summary;
-  out.eigenvalues.assign(eig.eigenvalues.data(), eig.eigenvalues.data() + count);
+  BuildAffinity(edge_strength, options.affinity, &buf.affinity, &buf.w);
+  // W's pattern, hence the factor's, depends on the grid and the radius only.
+  if (buf.order.empty() || buf.order_width != width || buf.order_height != height ||
+      buf.order_radius != options.affinity.radius) {
+    HS_ASSIGN_OR_RETURN(buf.order,
+                        GridNestedDissectionOrder(width, height, options.affinity.radius));
+    buf.order_width = width;
+    buf.order_height = height;
+    buf.order_radius = options.affinity.radius;
+    buf.solver.analyzed = false;
+  }
+  HS_RETURN_IF_ERROR(SolveChecked(buf.w, count, options.solver, buf.order, &buf.solver, &buf.eig));
+
+  const GeneralizedEigenResult& eig = buf.eig;
+  out->solver = eig.summary;
+  out->eigenvalues.assign(eig.eigenvalues.data(), eig.eigenvalues.data() + count);
+  out->eigenvectors.resize(static_cast<size_t>(count));
   for (int k = 0; k < count; ++k) {
-    cv::Mat image(height, width, CV_32FC1);
+    cv::Mat& image = out->eigenvectors[k];
+    image.create(height, width, CV_32FC1);
     for (int y = 0; y < height; ++y) {
       float* row = image.ptr<float>(y);
       for (int x = 0; x < width; ++x) {
         row[x] = static_cast<float>(eig.eigenvectors(y * width + x, k));
       }
     }
-    out.eigenvectors.push_back(image);
   }
-
-  out.responses = OrientedGradients(eig, width, height, options);
-  return out;
+  OrientedGradients(eig, width, height, options, &buf.gradients, &out->responses);
+  return Status::OK();
 }
 
 }  // namespace hs

@@ -38,10 +38,13 @@
 //     positive semi-definite. (A node with a tiny nonzero degree is nearly decoupled, and its
 //     entries v_i = u_i / sqrt(d_i) are correspondingly ill-determined.)
 //     The factorisation is Eigen's SimplicialLLT (MPL2). SuiteSparse/CHOLMOD is not used: Debian
-//     builds libcholmod with its GPL modules, and this project links no GPL code. The fill-reducing
-//     order is Eigen's AMD unless the caller gives one; on a grid, GridNestedDissectionOrder gives
-//     a nested dissection with straight separators, which fills about as little as AMD and costs
-//     nothing to compute (AMD's analysis costs as much as a third of the factorisation here).
+//     builds libcholmod with its GPL modules, and this project links no GPL code. The
+//     fill-reducing order is Eigen's AMD unless the caller gives one; on a grid,
+//     GridNestedDissectionOrder's nested dissection with straight separators fills a little less
+//     (647 k against 677 k factor entries at 160x120) and costs nothing to compute (Eigen's AMD:
+//     ~20 ms, more than the numeric factorisation). The solves read the factor as runs of
+//     consecutive rows (its dense separator blocks): a quarter less memory traffic than an index
+//     per entry, and 1.5x faster.
 //
 //  3. Oriented gradients (ComputeSpectralBoundaries): eigenvectors 2..num_vectors + 1 (the
 //     constant first one is skipped; gPb uses 16 of 17), each reshaped to the grid and rescaled
@@ -65,22 +68,30 @@
 // taken along the edge's normal (sin theta, cos theta). Radii and sigmas are in grid pixels. All
 // outputs have the input's size.
 //
-// Cost, one core of the project's VM, default options, a synthetic scene edge map (see the
-// report in tests/boundary/spectral_test.cc for how it is made):
-//   160x120:  affinity ~2 ms, ordering + Laplacian ~3 ms, factorisation ~40 ms,
-//             Lanczos ~50 ms, gradients ~6 ms.
-//   320x240:  affinity ~8 ms, ordering + Laplacian ~12 ms, factorisation ~250 ms,
-//             Lanczos ~250 ms, gradients ~25 ms.
-// The factorisation is the limit on radius: its work grows like radius^3 to radius^4 (a
-// separator of a radius-r graph is r pixels wide): at 160x120 the factor takes about 45 M
-// multiply-adds at radius 1.5, 300 M at radius 2 and 940 M at radius 3.
+// Cost, one core of the project's VM, default options, with a kept SpectralWorkspace, on
+// synthetic scene edge maps (25 random grey boxes and ellipses at 640x480, their Sobel
+// magnitude area-resized to the grid), ms:
+//                affinity  Laplacian  factorisation  Lanczos (solves + orth.)  gradients  total
+//   160x120        0.8       1.3          16.5         32-40 (16-20 + 8-12)       3.4      55-63
+//   213x160        1.5       2.4          37.5         61-95 (31-43 + 17-31)      6.2     110-145
+//   320x240        3.4       5.8           124        169-198 (87-101 + 50-62)   13.8     320-350
+// (18-24 block steps of 2.) The symbolic analysis of the factorisation, redone only when the
+// grid size or radius changes, adds 2.5 / 4 / 16 ms. Without a kept workspace each call also
+// first-touches its buffers (~35 MB at 160x120): +45 ms at 160x120 (up to +100 ms when the
+// machine is busy), ~+400 ms at 320x240.
+// The factorisation is what limits the radius: a separator of a radius-r graph is r pixels
+// wide, and at 160x120 the factor takes 45 M multiply-adds at radius 1.5, 300 M at radius 2
+// and 940 M at radius 3 (whole call 55 / 167 / 420 ms). The 17 wanted eigenvalues of such a
+// graph are 1e-6 to 1e-3 (the first 0).
 //
 // Determinism: no threads, a seeded start block; the same input and options give bit-identical
-// output. Thread-safety: every function is reentrant (per-call state only) and safe to call
-// concurrently.
+// output, with or without a kept workspace. Thread-safety: every function is reentrant and safe
+// to call concurrently, as long as no SpectralWorkspace or output is shared between concurrent
+// calls.
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -123,10 +134,11 @@ StatusOr<std::vector<int>> GridNestedDissectionOrder(int width, int height, doub
 
 struct EigenSolverOptions {
   // Stop when every wanted pair has ||L_sym u - mu u|| <= tolerance, ||u|| = 1 (L_sym's
-  // eigenvalues lie in [0, 2]). Unitless, in [1e-13, 1e-1]. Default 1e-6: the eigenvector error
-  // is about residual / gap, and the smallest eigenvalues of a 160x120 image graph are 1e-6 to
-  // 1e-2 apart, so mixing stays within near-degenerate groups, whose sum sPb hardly changes.
-  // Each factor 100 tighter costs ~2-3 more block steps (~10% of the solve).
+  // eigenvalues lie in [0, 2]). Unitless, in [1e-13, 1e-1]. Default 1e-6: a vector's error is
+  // about residual / gap, and the wanted eigenvalues of a 160x120 image graph (1e-6 to 1e-3)
+  // are mostly 1e-5 or more apart; pairs closer than that get mixed, but their sPb weights
+  // 1 / sqrt(lambda) are nearly equal. Each factor 100 tighter costs ~2-3 more block steps
+  // (~10% of the solve).
   double tolerance = 1e-6;
   // Most block Lanczos steps (each applies the factored inverse to one block). Reaching it is
   // an Internal error. Count, >= 1. Default 200 (a 160x120 image graph needs ~20).
@@ -211,10 +223,39 @@ struct SpectralBoundaries {
   EigenSolverSummary solver;
 };
 
+// Buffers ComputeSpectralBoundaries keeps between calls: the affinity, the elimination order and
+// the symbolic factorisation (reused while the grid size and radius stay the same), the
+// factor, the Krylov basis and the gradient images. With one kept across frames, a call
+// allocates almost nothing after the first: first touches of fresh memory cost ~11 us per
+// 4 KiB page on the project's VM, ~45 ms per call at 160x120, nearly as much as the work.
+// Not thread-safe: one workspace per thread.
+class SpectralWorkspace {
+ public:
+  SpectralWorkspace();
+  ~SpectralWorkspace();
+  SpectralWorkspace(SpectralWorkspace&&) noexcept;
+  SpectralWorkspace& operator=(SpectralWorkspace&&) noexcept;
+
+  struct Buffers;  // defined in the .cc
+
+ private:
+  friend Status ComputeSpectralBoundaries(const cv::Mat&, const SpectralOptions&,
+                                          SpectralWorkspace&, SpectralBoundaries*);
+  std::unique_ptr<Buffers> buffers_;
+};
+
 // sPb of `edge_strength` (CV_32FC1, non-empty, finite, in [0, 1] as for
-// InterveningContourAffinity, at least num_vectors + 1 pixels). The grid elimination order is GridNestedDissectionOrder's. Errors: InvalidArgument
-// naming edge_strength or the option field; Internal from the eigen-solver.
+// InterveningContourAffinity, at least num_vectors + 1 pixels), with GridNestedDissectionOrder's
+// elimination order. Errors: InvalidArgument naming edge_strength or the option field; Internal
+// from the eigen-solver.
 StatusOr<SpectralBoundaries> ComputeSpectralBoundaries(const cv::Mat& edge_strength,
                                                        const SpectralOptions& options = {});
+
+// The same into `out`, reusing `workspace` and out's images: an image of out that already has
+// the right size and type is overwritten in place (cv::Mat::create), so clone any that must
+// outlive the next call. The result is bit-identical to the other overload's. On error `out` is
+// left unspecified.
+Status ComputeSpectralBoundaries(const cv::Mat& edge_strength, const SpectralOptions& options,
+                                 SpectralWorkspace& workspace, SpectralBoundaries* out);
 
 }  // namespace hs

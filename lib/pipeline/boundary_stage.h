@@ -25,7 +25,7 @@
 
 namespace hs {
 
-inline constexpr int kBoundaryCodeVersion = 2;
+inline constexpr int kBoundaryCodeVersion = 3;
 
 StatusOr<StageKey> BoundarySamplesStageKey(const StageContext& context);
 StatusOr<StageKey> BoundaryModelStageKey(const StageContext& context);

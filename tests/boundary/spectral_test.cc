@@ -523,8 +523,9 @@ TEST(SpectralBoundariesTest, VerticalLineSplitsTheGraph) {
           EXPECT_GT(on_line, result->responses[o].at<float>(y, line)) << o;
         }
       }
-      // With the 1/sqrt(lambda) weights the near-zero lambda_2 of a cut graph dominates; the
-      // step it makes is most of the largest possible response.
+      // With the 1/sqrt(lambda) weights the near-zero lambda_2 of a cut graph dominates, and
+      // its step is most of the largest possible response (0.85 here; the bound leaves room for
+      // the other vectors, which step across the line less).
       EXPECT_GT(on_line, 0.3f) << "radius " << radius << " row " << y;
     }
   }
@@ -613,25 +614,55 @@ TEST(SpectralBoundariesTest, OutputsAndRange) {
   EXPECT_GT(largest, 0.1f);  // the outlines register
 }
 
+void ExpectSameBytes(const SpectralBoundaries& a, const SpectralBoundaries& b) {
+  ASSERT_EQ(a.eigenvalues, b.eigenvalues);
+  ASSERT_EQ(a.responses.size(), b.responses.size());
+  ASSERT_EQ(a.eigenvectors.size(), b.eigenvectors.size());
+  for (size_t o = 0; o < a.responses.size(); ++o) {
+    ASSERT_TRUE(a.responses[o].isContinuous() && b.responses[o].isContinuous());
+    ASSERT_EQ(a.responses[o].size(), b.responses[o].size());
+    EXPECT_EQ(std::memcmp(a.responses[o].data, b.responses[o].data,
+                          a.responses[o].total() * sizeof(float)),
+              0)
+        << "orientation " << o;
+  }
+  for (size_t k = 0; k < a.eigenvectors.size(); ++k) {
+    ASSERT_EQ(a.eigenvectors[k].size(), b.eigenvectors[k].size());
+    EXPECT_EQ(std::memcmp(a.eigenvectors[k].data, b.eigenvectors[k].data,
+                          a.eigenvectors[k].total() * sizeof(float)),
+              0)
+        << "eigenvector " << k;
+  }
+  EXPECT_EQ(a.solver.residuals, b.solver.residuals);
+  EXPECT_EQ(a.solver.iterations, b.solver.iterations);
+}
+
 TEST(SpectralBoundariesTest, Deterministic) {
   const cv::Mat e = SceneEdges(64, 48, 9);
   const StatusOr<SpectralBoundaries> a = ComputeSpectralBoundaries(e, {});
   const StatusOr<SpectralBoundaries> b = ComputeSpectralBoundaries(e, {});
   ASSERT_TRUE(a.ok() && b.ok());
-  ASSERT_EQ(a->eigenvalues, b->eigenvalues);
-  for (size_t o = 0; o < a->responses.size(); ++o) {
-    ASSERT_TRUE(a->responses[o].isContinuous() && b->responses[o].isContinuous());
-    EXPECT_EQ(std::memcmp(a->responses[o].data, b->responses[o].data,
-                          a->responses[o].total() * sizeof(float)),
-              0)
-        << "orientation " << o;
+  ExpectSameBytes(*a, *b);
+}
+
+TEST(SpectralBoundariesTest, KeptWorkspaceGivesTheSameBytes) {
+  // Frames of one size (the factorisation's analysis is reused), then another size (it is
+  // redone), then the first frame again: every result equals a fresh call's.
+  const cv::Mat frames[] = {SceneEdges(64, 48, 9), SceneEdges(64, 48, 10), SceneEdges(50, 40, 11),
+                            SceneEdges(64, 48, 9)};
+  SpectralWorkspace workspace;
+  SpectralBoundaries kept;
+  for (const cv::Mat& frame : frames) {
+    ASSERT_TRUE(ComputeSpectralBoundaries(frame, {}, workspace, &kept).ok());
+    const StatusOr<SpectralBoundaries> fresh = ComputeSpectralBoundaries(frame, {});
+    ASSERT_TRUE(fresh.ok());
+    ExpectSameBytes(kept, *fresh);
   }
-  for (size_t k = 0; k < a->eigenvectors.size(); ++k) {
-    EXPECT_EQ(std::memcmp(a->eigenvectors[k].data, b->eigenvectors[k].data,
-                          a->eigenvectors[k].total() * sizeof(float)),
-              0)
-        << "eigenvector " << k;
-  }
+  // A moved-from workspace still works (it makes new buffers).
+  SpectralWorkspace moved = std::move(workspace);
+  EXPECT_TRUE(ComputeSpectralBoundaries(frames[0], {}, workspace, &kept).ok());
+  EXPECT_TRUE(ComputeSpectralBoundaries(frames[0], {}, moved, &kept).ok());
+  ExpectInvalid(ComputeSpectralBoundaries(frames[0], {}, moved, nullptr), "out");
 }
 
 TEST(SpectralBoundariesTest, SaturatedMapWithTinyRho) {
