@@ -172,20 +172,40 @@ StatusOr<DecodedBoundaryMaps> DecodeBoundaryMaps(const holiscene::BoundaryMaps& 
   return d;
 }
 
-StatusOr<StageKey> BoundarySamplesStageKey(const StageContext& context) {
+namespace {
+
+// The three stages' definitions, the one source of their keys.
+StatusOr<StageDefinition> SamplesDefinition(const StageContext& context) {
   HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetKey(context));
-  return KeyOf({"boundary-samples", kBoundaryCodeVersion, &ConfigOf(context), {dataset}});
+  return StageDefinition{"boundary-samples", kBoundaryCodeVersion, &ConfigOf(context), {dataset}};
+}
+StatusOr<StageDefinition> ModelDefinition(const StageContext& context) {
+  HS_ASSIGN_OR_RETURN(StageDefinition samples, SamplesDefinition(context));
+  return StageDefinition{"boundary-model", kBoundaryCodeVersion, &ConfigOf(context),
+                         {KeyOf(samples)}};
+}
+StatusOr<StageDefinition> MapsDefinition(const StageContext& context) {
+  HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetKey(context));
+  HS_ASSIGN_OR_RETURN(StageDefinition model, ModelDefinition(context));
+  return StageDefinition{"boundaries", kBoundaryCodeVersion, &ConfigOf(context),
+                         {dataset, KeyOf(model)}};
+}
+
+}  // namespace
+
+StatusOr<StageKey> BoundarySamplesStageKey(const StageContext& context) {
+  HS_ASSIGN_OR_RETURN(StageDefinition def, SamplesDefinition(context));
+  return KeyOf(def);
 }
 
 StatusOr<StageKey> BoundaryModelStageKey(const StageContext& context) {
-  HS_ASSIGN_OR_RETURN(StageKey samples, BoundarySamplesStageKey(context));
-  return KeyOf({"boundary-model", kBoundaryCodeVersion, &ConfigOf(context), {samples}});
+  HS_ASSIGN_OR_RETURN(StageDefinition def, ModelDefinition(context));
+  return KeyOf(def);
 }
 
 StatusOr<StageKey> BoundariesStageKey(const StageContext& context) {
-  HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetKey(context));
-  HS_ASSIGN_OR_RETURN(StageKey model, BoundaryModelStageKey(context));
-  return KeyOf({"boundaries", kBoundaryCodeVersion, &ConfigOf(context), {dataset, model}});
+  HS_ASSIGN_OR_RETURN(StageDefinition def, MapsDefinition(context));
+  return KeyOf(def);
 }
 
 StatusOr<StageRunSummary> RunBoundaryStages(const StageContext& context) {
@@ -199,7 +219,7 @@ StatusOr<StageRunSummary> RunBoundaryStages(const StageContext& context) {
 
   // 1. Samples.
   HS_ASSIGN_OR_RETURN(std::vector<std::string> train, TrainingFrames(context));
-  const StageDefinition samples_def{"boundary-samples", kBoundaryCodeVersion, &config, {dataset}};
+  HS_ASSIGN_OR_RETURN(const StageDefinition samples_def, SamplesDefinition(context));
   HS_ASSIGN_OR_RETURN(StageRunSummary samples_run, RunPerFrameStage(
       store, samples_def, train,
       [&](const std::string& item) -> StatusOr<std::unique_ptr<google::protobuf::Message>> {
@@ -242,7 +262,7 @@ StatusOr<StageRunSummary> RunBoundaryStages(const StageContext& context) {
   (void)samples_run;
 
   // 2. The model, from every sample (in the order of the training frames).
-  HS_ASSIGN_OR_RETURN(StageKey samples_key, BoundarySamplesStageKey(context));
+  const StageKey samples_key = KeyOf(samples_def);
   holiscene::BoundaryModel model;
   {
     std::vector<float> rgb, depth;
@@ -288,11 +308,11 @@ StatusOr<StageRunSummary> RunBoundaryStages(const StageContext& context) {
       out->set_mean_log_loss(summary.mean_log_loss);
     }
   }
-  const StageDefinition model_def{"boundary-model", kBoundaryCodeVersion, &config, {samples_key}};
+  HS_ASSIGN_OR_RETURN(const StageDefinition model_def, ModelDefinition(context));
   HS_RETURN_IF_ERROR(RunPerFrameStage(store, model_def, {}, nullptr, context.runner,
                                       {{"@model", &model}})
                          .status());
-  HS_ASSIGN_OR_RETURN(StageKey model_key, BoundaryModelStageKey(context));
+  const StageKey model_key = KeyOf(model_def);
   holiscene::BoundaryModel stored;
   HS_RETURN_IF_ERROR(store.Get(model_key.ItemKey("@model"), &stored));
   auto weights_of = [](const holiscene::BoundaryCueWeights& w) {
@@ -303,7 +323,7 @@ StatusOr<StageRunSummary> RunBoundaryStages(const StageContext& context) {
 
   // 3. The maps.
   HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, dataset));
-  const StageDefinition maps_def{"boundaries", kBoundaryCodeVersion, &config, {dataset, model_key}};
+  HS_ASSIGN_OR_RETURN(const StageDefinition maps_def, MapsDefinition(context));
   const double w = config.rgb_weight();
   return RunPerFrameStage(
       store, maps_def, items,
