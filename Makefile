@@ -21,6 +21,7 @@ DEB_PACKAGES := \
   libspdlog-dev libfmt-dev \
   libopencv-dev \
   libeigen3-dev \
+  libsvm-dev \
   libmatio-dev libhdf5-dev \
   nlohmann-json3-dev \
   libgtest-dev libgmock-dev libbenchmark-dev \

@@ -14,7 +14,10 @@ int main(int argc, char** argv) {
       "  gt-fit   IoU of the fitted ground-truth cuboids against hs-synth's true cuboids\n"
       "  boundaries  BSDS-style boundary precision/recall (ODS F, AP) of gPb_rgb, gPb_depth,\n"
       "           gPb_rgbd and two baselines (Canny; Sobel on image + depth)\n"
-      "Not built yet: recall, labels, detections.\n"
+      "  recall   base recall against K of the candidates (3D IoU > 0.5), ranked without and\n"
+      "           with non-maximum suppression (--svg FILE draws the two curves)\n"
+      "  proposals  per object, the best proposal's region IoU with its mask and 3D IoU\n"
+      "Not built yet: labels, detections.\n"
       "Example:\n"
       "  hs-eval layout --experiment experiments/demo/experiment.pbtxt --cache cache --json",
       "hs-eval"};
@@ -29,6 +32,10 @@ int main(int argc, char** argv) {
   auto* layout = app.add_subcommand("layout", "gravity and floor errors");
   auto* gt_fit = app.add_subcommand("gt-fit", "IoU of fitted against true cuboids");
   auto* boundaries = app.add_subcommand("boundaries", "boundary precision and recall");
+  auto* recall = app.add_subcommand("recall", "base recall of the candidates against K");
+  auto* proposals = app.add_subcommand("proposals", "segment and cuboid quality of the proposals");
+  std::string svg_path;
+  recall->add_option("--svg", svg_path, "also write the recall curves to this SVG file");
   CLI11_PARSE(app, argc, argv);
   hs::InitLogging(flags.verbosity);
 
@@ -77,6 +84,48 @@ int main(int argc, char** argv) {
       for (const auto& [name, s] : e->scores)
         std::printf("  %-6s ODS F %.3f (P %.3f, R %.3f at %.2f), AP %.3f\n", name.c_str(),
                     s.ods_f, s.ods_precision, s.ods_recall, s.ods_threshold, s.ap);
+    }
+    return 0;
+  }
+  if (*proposals) {
+    auto e = hs::EvaluateProposals(context);
+    if (!e.ok()) return hs::cmd::Report(kProgram, e.status());
+    if (json) {
+      std::printf("%s\n", hs::ToJson(*e).c_str());
+    } else {
+      std::printf("proposals: %d objects in %d %s frames, %.1f proposals per frame\n", e->objects,
+                  e->frames, e->split.c_str(), e->proposals_per_frame);
+      std::printf("  best region IoU: median %.3f, p10 %.3f; > 0.5 for %.3f, > 0.7 for %.3f\n",
+                  e->best_region_iou.median, e->best_region_iou.p10, e->region_recall_50,
+                  e->region_recall_70);
+      std::printf("  3D IoU of that proposal: median %.3f; best 3D IoU median %.3f, > 0.5 for %.3f\n",
+                  e->cuboid_iou_of_best_region.median, e->best_cuboid_iou.median,
+                  e->cuboid_recall_50);
+      std::printf("  a segment of region IoU > 0.7 gives a box of 3D IoU > 0.5 for %.3f\n",
+                  e->cuboid_given_region_70);
+    }
+    return 0;
+  }
+  if (*recall) {
+    auto e = hs::EvaluateRecall(context);
+    if (!e.ok()) return hs::cmd::Report(kProgram, e.status());
+    if (!svg_path.empty()) {
+      auto svg = hs::RecallSvg(*e, context.experiment->name() + ": base recall, " + e->split);
+      if (!svg.ok()) return hs::cmd::Report(kProgram, svg.status());
+      std::FILE* f = std::fopen(svg_path.c_str(), "wb");
+      if (!f || std::fwrite(svg->data(), 1, svg->size(), f) != svg->size() || std::fclose(f) != 0)
+        return hs::cmd::Report(kProgram, hs::Status::IOError(svg_path + ": cannot write"));
+    }
+    if (json) {
+      std::printf("%s\n", hs::ToJson(*e).c_str());
+    } else {
+      std::printf("recall: %d objects in %d %s frames, %.1f candidates per frame\n", e->objects,
+                  e->frames, e->split.c_str(), e->candidates_per_frame);
+      for (int k : {1, 8, 15, 30, 50})
+        if (k <= static_cast<int>(e->k.size()))
+          std::printf("  K = %2d: ranked %.3f, with NMS %.3f\n", k, e->ranked[k - 1],
+                      e->ranked_nms[k - 1]);
+      std::printf("  all %.1f proposals: %.3f\n", e->proposals_per_frame, e->recall_all_proposals);
     }
     return 0;
   }

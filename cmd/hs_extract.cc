@@ -7,6 +7,7 @@
 #include "lib/pipeline/boundary_stage.h"
 #include "lib/pipeline/gt_cuboids_stage.h"
 #include "lib/pipeline/layout_stage.h"
+#include "lib/pipeline/proposal_stage.h"
 
 int main(int argc, char** argv) {
   constexpr char kProgram[] = "hs-extract";
@@ -16,7 +17,11 @@ int main(int argc, char** argv) {
       "  gt-cuboids  a ground-truth cuboid per annotated object (reads: dataset, layout)\n"
       "  boundaries  gPb_rgb, gPb_depth and gPb_rgbd maps, with the cue weights learned on\n"
       "              training frames first (reads: dataset)\n"
-      "Not built yet: superpixels, proposals, features.\n"
+      "  proposals   CPMC-RGBD segments with their cuboids and ranking features\n"
+      "              (reads: dataset, layout, boundaries)\n"
+      "  candidates  proposals scored by the ranker (hs-train-ranker), suppressed, the best\n"
+      "              kept (reads: proposals, ranker)\n"
+      "Not built yet: superpixels as a stage of their own, features.\n"
       "Example:\n"
       "  hs-extract layout --experiment experiments/demo/experiment.pbtxt --cache cache",
       "hs-extract"};
@@ -31,6 +36,8 @@ int main(int argc, char** argv) {
   auto* layout = app.add_subcommand("layout", "gravity, floor and walls per frame");
   auto* gt = app.add_subcommand("gt-cuboids", "ground-truth cuboids per frame");
   auto* boundaries = app.add_subcommand("boundaries", "boundary maps per frame");
+  auto* proposals = app.add_subcommand("proposals", "CPMC-RGBD proposals and cuboids per frame");
+  auto* candidates = app.add_subcommand("candidates", "ranked, suppressed candidates per frame");
   CLI11_PARSE(app, argc, argv);
   hs::InitLogging(flags.verbosity);
 
@@ -40,6 +47,8 @@ int main(int argc, char** argv) {
   if (*layout) run = hs::RunLayoutStage;
   if (*gt) run = hs::RunGtCuboidsStage;
   if (*boundaries) run = hs::RunBoundaryStages;
+  if (*proposals) run = hs::RunProposalsStage;
+  if (*candidates) run = hs::RunCandidatesStage;
   auto summary = run((*session)->context);
   if (!summary.ok()) return hs::cmd::Report(kProgram, summary.status());
   hs::cmd::PrintStageSummary(*summary);

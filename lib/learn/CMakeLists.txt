@@ -1,4 +1,11 @@
-# hs_learn: the learners (logistic regression; the libsvm wrapper joins it).
+# hs_learn: the learners (logistic regression; RBF support vector machines over libsvm).
 find_package(Eigen3 REQUIRED NO_MODULE)
-add_library(hs_learn STATIC logistic_regression.cc)
-target_link_libraries(hs_learn PUBLIC hs_core Eigen3::Eigen)
+# libsvm ships no CMake or pkg-config file (Debian's libsvm-dev: <libsvm/svm.h>, -lsvm).
+find_path(LIBSVM_INCLUDE_DIR libsvm/svm.h)
+find_library(LIBSVM_LIBRARY NAMES svm)
+if(NOT LIBSVM_INCLUDE_DIR OR NOT LIBSVM_LIBRARY)
+  message(FATAL_ERROR "libsvm not found (<libsvm/svm.h>, -lsvm): install libsvm-dev (make deps)")
+endif()
+add_library(hs_learn STATIC logistic_regression.cc svm.cc)
+target_link_libraries(hs_learn PUBLIC hs_core hs_schemas Eigen3::Eigen PRIVATE ${LIBSVM_LIBRARY})
+target_include_directories(hs_learn SYSTEM PRIVATE ${LIBSVM_INCLUDE_DIR})

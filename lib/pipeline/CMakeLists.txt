@@ -7,9 +7,11 @@ add_library(hs_pipeline STATIC
   class_map.cc
   layout_stage.cc
   gt_cuboids_stage.cc
+  box_completion.cc
   boundary_stage.cc
   evaluate.cc
   show.cc
+  proposal_stage.cc
   synth_job.cc
 )
-target_link_libraries(hs_pipeline PUBLIC hs_eval hs_learn hs_boundary hs_synth hs_io hs_geometry hs_store hs_core)
+target_link_libraries(hs_pipeline PUBLIC hs_eval hs_learn hs_segment hs_boundary hs_synth hs_io hs_geometry hs_store hs_core)

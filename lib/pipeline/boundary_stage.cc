@@ -25,26 +25,6 @@ StatusOr<StageKey> DatasetKey(const StageContext& context) {
   return DatasetStageKey(*context.experiment, context.experiment_dir);
 }
 
-// `depth` shrunk by `factor`: each output pixel is the mean of the valid pixels of its block,
-// or 0 (missing) when fewer than half of them are valid, so holes stay holes.
-cv::Mat ShrinkDepth(const DepthImage& depth, int factor) {
-  const int w = depth.width / factor, h = depth.height / factor;
-  cv::Mat out(h, w, CV_32FC1, cv::Scalar(0));
-  const int need = (factor * factor + 1) / 2;
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      double sum = 0;
-      int valid = 0;
-      for (int dy = 0; dy < factor; ++dy)
-        for (int dx = 0; dx < factor; ++dx) {
-          const float z = depth.At(x * factor + dx, y * factor + dy);
-          if (IsValidDepth(z)) sum += z, ++valid;
-        }
-      if (valid >= need) out.at<float>(y, x) = static_cast<float>(sum / valid);
-    }
-  return out;
-}
-
 // A full-size boundary mask (nonzero = boundary) on the working grid: a working pixel is a
 // boundary when any full-size pixel of its block is.
 cv::Mat ShrinkMask(const cv::Mat& mask, int factor, int w, int h) {
@@ -118,6 +98,24 @@ GpbOptions GpbOptionsFrom(const holiscene::BoundaryConfig& config, uint64_t seed
   o.spectral_downsample = config.spectral_downsample();
   o.seed = seed;
   return o;
+}
+
+cv::Mat ShrinkDepth(const DepthImage& depth, int factor) {
+  const int w = depth.width / factor, h = depth.height / factor;
+  cv::Mat out(h, w, CV_32FC1, cv::Scalar(0));
+  const int need = (factor * factor + 1) / 2;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      double sum = 0;
+      int valid = 0;
+      for (int dy = 0; dy < factor; ++dy)
+        for (int dx = 0; dx < factor; ++dx) {
+          const float z = depth.At(x * factor + dx, y * factor + dy);
+          if (IsValidDepth(z)) sum += z, ++valid;
+        }
+      if (valid >= need) out.at<float>(y, x) = static_cast<float>(sum / valid);
+    }
+  return out;
 }
 
 StatusOr<BoundaryFrame> PrepareBoundaryFrame(const holiscene::Frame& frame,

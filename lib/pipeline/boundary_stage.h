@@ -19,6 +19,7 @@
 #include <opencv2/core.hpp>
 
 #include "lib/boundary/gpb.h"
+#include "lib/geometry/point_cloud.h"
 #include "lib/pipeline/stage_context.h"
 #include "schemas/boundary.pb.h"
 #include "schemas/dataset.pb.h"
@@ -50,6 +51,10 @@ struct BoundaryFrame {
 };
 StatusOr<BoundaryFrame> PrepareBoundaryFrame(const holiscene::Frame& frame,
                                              const holiscene::BoundaryConfig& config);
+
+// `depth` shrunk by `factor`: each output pixel (CV_32FC1 metres) is the mean of the valid
+// pixels of its block, or 0 (missing) when fewer than half of them are valid, so holes stay holes.
+cv::Mat ShrinkDepth(const DepthImage& depth, int factor);
 
 GpbOptions GpbOptionsFrom(const holiscene::BoundaryConfig& config, uint64_t seed);
 

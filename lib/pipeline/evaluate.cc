@@ -16,12 +16,16 @@
 
 #include "lib/core/proto_text.h"
 #include "lib/boundary/baselines.h"
+#include "lib/eval/recall.h"
+#include "lib/eval/svg_plot.h"
+#include "lib/segment/nms.h"
 #include "lib/geometry/iou3d.h"
 #include "lib/pipeline/boundary_stage.h"
 #include "lib/pipeline/dataset_stage.h"
 #include "lib/pipeline/frame_data.h"
 #include "lib/pipeline/gt_cuboids_stage.h"
 #include "lib/pipeline/layout_stage.h"
+#include "lib/pipeline/proposal_stage.h"
 #include "schemas/synth.pb.h"
 
 namespace hs {
@@ -318,6 +322,198 @@ std::string ToJson(const GtFitEvaluation& e) {
                       {"iou_with_difficult", Summary(e.iou_with_difficult)},
                       {"worst", e.worst}};
   return j.dump(2);
+}
+
+StatusOr<RecallEvaluation> EvaluateRecall(const StageContext& context) {
+  ArtifactStore& store = *context.store;
+  HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetStageKey(*context.experiment, context.experiment_dir));
+  HS_ASSIGN_OR_RETURN(StageKey proposals_key, ProposalsStageKey(context));
+  HS_ASSIGN_OR_RETURN(StageKey candidates_key, CandidatesStageKey(context));
+  HS_ASSIGN_OR_RETURN(StageKey truth_key, GtCuboidsStageKey(context));
+  for (const StageKey& key : {proposals_key, candidates_key, truth_key})
+    HS_RETURN_IF_ERROR(RequireComplete(store, key));
+  HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, candidates_key));
+  HS_ASSIGN_OR_RETURN(std::set<std::string> measured, SplitFrames(context, dataset, items));
+  constexpr int kMaxK = 50;
+  std::vector<RecallFrame> ranked, suppressed, all;
+  double kept_total = 0, proposal_total = 0;
+  for (const std::string& item : items) {
+    if (!measured.count(item)) continue;
+    holiscene::FrameProposals fp;
+    HS_RETURN_IF_ERROR(store.Get(proposals_key.ItemKey(item), &fp));
+    holiscene::FrameCandidates fc;
+    HS_RETURN_IF_ERROR(store.Get(candidates_key.ItemKey(item), &fc));
+    holiscene::FrameTruth ft;
+    HS_RETURN_IF_ERROR(store.Get(truth_key.ItemKey(item), &ft));
+    RecallFrame r, s, a;
+    for (const auto* o : EvaluatedObjects(ft)) r.truth.push_back(CuboidFromProto(o->cuboid()));
+    s.truth = a.truth = r.truth;
+    auto cuboid_of = [&](int index) -> StatusOr<Cuboid> {
+      if (index < 0 || index >= fp.proposals_size() || !fp.proposals(index).has_cuboid())
+        return Status::Corruption(fmt::format("{}: candidate {} is not a proposal with a cuboid",
+                                              candidates_key.ItemKey(item), index));
+      return CuboidFromProto(fp.proposals(index).cuboid());
+    };
+    for (int i = 0; i < fc.ranked_size(); ++i) {
+      HS_ASSIGN_OR_RETURN(Cuboid c, cuboid_of(fc.ranked(i)));
+      if (i < kMaxK) r.ranked_candidates.push_back(c);
+      a.ranked_candidates.push_back(c);
+    }
+    for (int index : fc.kept()) {
+      HS_ASSIGN_OR_RETURN(Cuboid c, cuboid_of(index));
+      s.ranked_candidates.push_back(c);
+    }
+    kept_total += fc.kept_size();
+    proposal_total += fc.ranked_size();
+    ranked.push_back(std::move(r));
+    suppressed.push_back(std::move(s));
+    all.push_back(std::move(a));
+  }
+  RecallOptions options;
+  options.max_k = kMaxK;
+  HS_ASSIGN_OR_RETURN(RecallCurve curve_ranked, ComputeBaseRecall(ranked, options));
+  HS_ASSIGN_OR_RETURN(RecallCurve curve_nms, ComputeBaseRecall(suppressed, options));
+  HS_ASSIGN_OR_RETURN(RecallCurve curve_all, ComputeBaseRecall(all, options));
+  RecallEvaluation e;
+  e.split = context.experiment->eval().split();
+  e.frames = static_cast<int>(ranked.size());
+  e.objects = curve_ranked.objects;
+  e.k = curve_ranked.k;
+  e.ranked = curve_ranked.recall;
+  e.ranked_nms = curve_nms.recall;
+  e.candidates_per_frame = e.frames ? kept_total / e.frames : 0;
+  e.proposals_per_frame = e.frames ? proposal_total / e.frames : 0;
+  e.recall_all_proposals = curve_all.recall_all_candidates;
+  std::vector<double> best;
+  for (const ObjectRecall& o : curve_all.per_object) best.push_back(o.best_iou);
+  e.median_best_iou = Summarize(best).median;
+  return e;
+}
+
+StatusOr<ProposalEvaluation> EvaluateProposals(const StageContext& context) {
+  ArtifactStore& store = *context.store;
+  HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetStageKey(*context.experiment, context.experiment_dir));
+  HS_ASSIGN_OR_RETURN(StageKey proposals_key, ProposalsStageKey(context));
+  HS_ASSIGN_OR_RETURN(StageKey truth_key, GtCuboidsStageKey(context));
+  for (const StageKey& key : {proposals_key, truth_key}) HS_RETURN_IF_ERROR(RequireComplete(store, key));
+  HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, proposals_key));
+  HS_ASSIGN_OR_RETURN(std::set<std::string> measured, SplitFrames(context, dataset, items));
+  ProposalEvaluation e;
+  e.split = context.experiment->eval().split();
+  std::vector<double> region, iou_of_region, best_iou;
+  int good_region = 0, good_region_box = 0;
+  double proposals = 0;
+  for (const std::string& item : items) {
+    if (!measured.count(item)) continue;
+    holiscene::Frame frame;
+    HS_RETURN_IF_ERROR(store.Get(dataset.ItemKey(item), &frame));
+    holiscene::FrameProposals fp;
+    HS_RETURN_IF_ERROR(store.Get(proposals_key.ItemKey(item), &fp));
+    holiscene::FrameTruth ft;
+    HS_RETURN_IF_ERROR(store.Get(truth_key.ItemKey(item), &ft));
+    HS_ASSIGN_OR_RETURN(cv::Mat labels, LabelsOf(frame));
+    if (labels.empty()) continue;
+    HS_ASSIGN_OR_RETURN(cv::Mat instances, InstancesOf(frame));
+    ++e.frames;
+    proposals += fp.proposals_size();
+    const int w = fp.width(), h = fp.height();
+    const int factor = w > 0 ? labels.cols / w : 0;
+    if (factor < 1 || labels.rows / factor != h)
+      return Status::Corruption(fmt::format("{}: proposal grid {}x{} does not fit the {}x{} labels",
+                                            proposals_key.ItemKey(item), w, h, labels.cols, labels.rows));
+    std::vector<RunLengthMask> masks;
+    for (const holiscene::Proposal& p : fp.proposals())
+      masks.push_back({w, h, std::vector<int32_t>(p.mask_runs().begin(), p.mask_runs().end())});
+    std::vector<uint8_t> m(static_cast<size_t>(w) * h);
+    for (const holiscene::GroundTruthObject* o : EvaluatedObjects(ft)) {
+      if (o->label() == 0) continue;  // a given box without a mask
+      // The object's mask on the proposal grid: the centre pixel of each block.
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+          const int fx = x * factor + factor / 2, fy = y * factor + factor / 2;
+          m[static_cast<size_t>(y) * w + x] =
+              labels.at<uint16_t>(fy, fx) == o->label() &&
+              (instances.empty() || instances.at<uint16_t>(fy, fx) == o->instance());
+        }
+      const RunLengthMask truth_mask = EncodeMask(m.data(), w, h);
+      const Cuboid truth = CuboidFromProto(o->cuboid());
+      double best_r = 0, r_iou = 0, best_i = 0;
+      for (int i = 0; i < fp.proposals_size(); ++i) {
+        const double r = MaskIoU(truth_mask, masks[i]);
+        const double iou = fp.proposals(i).has_cuboid()
+                               ? IoU3d(CuboidFromProto(fp.proposals(i).cuboid()), truth) : 0;
+        if (r > best_r) best_r = r, r_iou = iou;
+        best_i = std::max(best_i, iou);
+      }
+      region.push_back(best_r);
+      iou_of_region.push_back(r_iou);
+      best_iou.push_back(best_i);
+      if (best_r > 0.7) {
+        ++good_region;
+        if (r_iou > 0.5) ++good_region_box;
+      }
+    }
+  }
+  e.objects = static_cast<int>(region.size());
+  e.proposals_per_frame = e.frames ? proposals / e.frames : 0;
+  e.best_region_iou = Summarize(region);
+  e.cuboid_iou_of_best_region = Summarize(iou_of_region);
+  e.best_cuboid_iou = Summarize(best_iou);
+  auto fraction = [&](const std::vector<double>& v, double t) {
+    if (v.empty()) return 0.0;
+    return static_cast<double>(std::count_if(v.begin(), v.end(), [&](double x) { return x > t; })) / v.size();
+  };
+  e.region_recall_50 = fraction(region, 0.5);
+  e.region_recall_70 = fraction(region, 0.7);
+  e.cuboid_recall_50 = fraction(best_iou, 0.5);
+  e.cuboid_given_region_70 = good_region ? static_cast<double>(good_region_box) / good_region : 0;
+  return e;
+}
+
+std::string ToJson(const ProposalEvaluation& e) {
+  nlohmann::ordered_json j = {{"split", e.split},
+                              {"frames", e.frames},
+                              {"objects", e.objects},
+                              {"proposals_per_frame", e.proposals_per_frame},
+                              {"best_region_iou", Summary(e.best_region_iou)},
+                              {"cuboid_iou_of_best_region", Summary(e.cuboid_iou_of_best_region)},
+                              {"best_cuboid_iou", Summary(e.best_cuboid_iou)},
+                              {"region_recall_50", e.region_recall_50},
+                              {"region_recall_70", e.region_recall_70},
+                              {"cuboid_recall_50", e.cuboid_recall_50},
+                              {"cuboid_given_region_70", e.cuboid_given_region_70}};
+  return j.dump(2);
+}
+
+std::string ToJson(const RecallEvaluation& e) {
+  nlohmann::ordered_json j = {
+      {"objects", e.objects},
+      {"k", e.k},
+      {"recall", {{"ranked", e.ranked}, {"ranked_nms", e.ranked_nms}}},
+      {"candidates_per_frame", e.candidates_per_frame},
+      {"split", e.split},
+      {"frames", e.frames},
+      {"proposals_per_frame", e.proposals_per_frame},
+      {"recall_all_proposals", e.recall_all_proposals},
+      {"median_best_iou", e.median_best_iou},
+  };
+  return j.dump(2);
+}
+
+StatusOr<std::string> RecallSvg(const RecallEvaluation& e, const std::string& title) {
+  LinePlot plot;
+  plot.title = title;
+  plot.x_label = "candidates per frame (K)";
+  plot.y_label = "base recall (3D IoU > 0.5)";
+  plot.x_min = 0;
+  plot.x_max = 50;
+  plot.y_min = 0;
+  plot.y_max = 1;
+  std::vector<double> k(e.k.begin(), e.k.end());
+  plot.series.push_back({"ranked, with NMS", k, e.ranked_nms, "#1f77b4", false, false, false});
+  plot.series.push_back({"ranked, no NMS", k, e.ranked, "#d62728", true, false, false});
+  plot.series.push_back({"paper (NYUv2, NMS)", {8, 50}, {0.43, 0.75}, "#2ca02c", false, true, true});
+  return RenderSvg(plot);
 }
 
 }  // namespace hs

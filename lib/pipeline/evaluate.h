@@ -57,4 +57,48 @@ std::string ToJson(const GtFitEvaluation& e);
 StatusOr<BoundaryEvaluation> EvaluateBoundaries(const StageContext& context);
 std::string ToJson(const BoundaryEvaluation& e);
 
+// Base recall against K (Lin et al., Fig. 4) of the candidates stage over the eval split: the
+// fraction of ground-truth cuboids (neither ignored nor difficult; class-agnostic) that one of
+// the frame's first K candidates overlaps with 3D IoU > 0.5, for the ranked proposals without
+// suppression and for the candidates left by it.
+struct RecallEvaluation {
+  std::string split;
+  int frames = 0;
+  int objects = 0;
+  std::vector<int> k;                 // 1 .. 50
+  std::vector<double> ranked;         // recall at k, ranked proposals, no suppression
+  std::vector<double> ranked_nms;     // recall at k, after suppression
+  double candidates_per_frame = 0;    // after suppression (at most candidates.max_candidates)
+  double proposals_per_frame = 0;     // proposals with a cuboid
+  double recall_all_proposals = 0;    // recall of all proposals (K = infinity)
+  double median_best_iou = 0;         // over objects, of the best proposal
+};
+StatusOr<RecallEvaluation> EvaluateRecall(const StageContext& context);
+
+// How good the proposals themselves are, before ranking, over the eval split's evaluated
+// objects (those of RecallEvaluation) that come from labelled masks: per object, the best
+// region IoU of a proposal's segment with the object's mask on the proposal grid (CPMC's
+// measure), the 3D IoU of that proposal's cuboid, and the best 3D IoU of any proposal.
+struct ProposalEvaluation {
+  std::string split;
+  int frames = 0;
+  int objects = 0;
+  double proposals_per_frame = 0;
+  SampleSummary best_region_iou;
+  SampleSummary cuboid_iou_of_best_region;
+  SampleSummary best_cuboid_iou;
+  double region_recall_50 = 0;  // fraction with best region IoU > 0.5
+  double region_recall_70 = 0;
+  double cuboid_recall_50 = 0;  // fraction with best 3D IoU > 0.5
+  // Of the objects with a segment of region IoU > 0.7, the fraction whose cuboid has 3D
+  // IoU > 0.5 (how often a good segment gives a good box).
+  double cuboid_given_region_70 = 0;
+};
+StatusOr<ProposalEvaluation> EvaluateProposals(const StageContext& context);
+std::string ToJson(const ProposalEvaluation& e);
+std::string ToJson(const RecallEvaluation& e);
+// The two curves and the paper's published points (recall 0.43 at K = 8 and 0.75 at K = 50 with
+// suppression, on NYUv2) as an SVG document.
+StatusOr<std::string> RecallSvg(const RecallEvaluation& e, const std::string& title);
+
 }  // namespace hs

@@ -1,0 +1,670 @@
+// The proposal stages. See proposal_stage.h.
+#include "lib/pipeline/proposal_stage.h"
+
+#include <algorithm>
+#include <chrono>
+#include <map>
+#include <cmath>
+#include <mutex>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
+#include <spdlog/spdlog.h>
+
+#include "lib/core/hash.h"
+#include "lib/geometry/cuboid_fit.h"
+#include "lib/geometry/iou3d.h"
+#include "lib/learn/svm.h"
+#include "lib/pipeline/boundary_stage.h"
+#include "lib/pipeline/box_completion.h"
+#include "lib/pipeline/dataset_stage.h"
+#include "lib/pipeline/frame_data.h"
+#include "lib/pipeline/gt_cuboids_stage.h"
+#include "lib/pipeline/layout_stage.h"
+#include "lib/segment/cpmc.h"
+#include "lib/segment/nms.h"
+#include "lib/segment/segment_features.h"
+#include "lib/segment/superpixels.h"
+
+namespace hs {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// The stages' definitions, the one source of their keys.
+StatusOr<StageDefinition> ProposalsDefinition(const StageContext& context) {
+  HS_ASSIGN_OR_RETURN(StageKey dataset,
+                      DatasetStageKey(*context.experiment, context.experiment_dir));
+  HS_ASSIGN_OR_RETURN(StageKey layout, LayoutStageKey(context));
+  HS_ASSIGN_OR_RETURN(StageKey boundaries, BoundariesStageKey(context));
+  return StageDefinition{"proposals", kProposalCodeVersion, &context.experiment->proposals(),
+                         {dataset, layout, boundaries}};
+}
+// The experiment's root seed, as an input: the ranker's folds are drawn from it.
+StageKey SeedKey(uint64_t seed) {
+  return StageKey{"seed", HashBytes128(fmt::format("{}", seed))};
+}
+StatusOr<StageDefinition> RankerDefinition(const StageContext& context) {
+  HS_ASSIGN_OR_RETURN(StageDefinition proposals, ProposalsDefinition(context));
+  HS_ASSIGN_OR_RETURN(StageKey truth, GtCuboidsStageKey(context));
+  return StageDefinition{"ranker", kProposalCodeVersion, &context.experiment->ranker(),
+                         {KeyOf(proposals), truth, SeedKey(context.experiment->seed())}};
+}
+StatusOr<StageDefinition> CandidatesDefinition(const StageContext& context) {
+  HS_ASSIGN_OR_RETURN(StageDefinition proposals, ProposalsDefinition(context));
+  HS_ASSIGN_OR_RETURN(StageDefinition ranker, RankerDefinition(context));
+  return StageDefinition{"candidates", kProposalCodeVersion, &context.experiment->candidates(),
+                         {KeyOf(proposals), KeyOf(ranker)}};
+}
+
+StatusOr<std::vector<CpmcBorder>> ParseBorders(const std::string& list) {
+  std::vector<CpmcBorder> borders;
+  std::stringstream in(list);
+  std::string name;
+  while (std::getline(in, name, ',')) {
+    name.erase(0, name.find_first_not_of(' '));
+    name.erase(name.find_last_not_of(' ') + 1);
+    if (name.empty()) continue;
+    auto b = ParseCpmcBorder(name);
+    if (!b.ok()) return b.status().WithContext("proposals");
+    borders.push_back(*b);
+  }
+  if (borders.empty()) return Status::InvalidArgument("proposals.borders: no background variant");
+  return borders;
+}
+
+StatusOr<CpmcOptions> CpmcOptionsFrom(const holiscene::ProposalsConfig& c) {
+  CpmcOptions o;
+  o.grid = c.grid();
+  o.seed_size = c.seed_size();
+  HS_ASSIGN_OR_RETURN(o.borders, ParseBorders(c.borders()));
+  o.border_width = c.border_width();
+  o.alpha = c.alpha();
+  o.gamma = c.gamma();
+  o.kmeans_k = c.kmeans_k();
+  o.sigma_sq = c.sigma_sq();
+  o.pairwise_weight = c.pairwise_weight();
+  if (!(c.lambda_max() > c.lambda_min()) && c.num_lambdas() > 1)
+    return Status::InvalidArgument(fmt::format(
+        "proposals.lambda_max: {} is not above lambda_min {}", c.lambda_max(), c.lambda_min()));
+  o.lambdas.resize(c.num_lambdas());
+  for (int i = 0; i < c.num_lambdas(); ++i) {
+    const double t = c.num_lambdas() == 1 ? 0.0 : static_cast<double>(i) / (c.num_lambdas() - 1);
+    o.lambdas[i] = c.lambda_min() + (c.lambda_max() - c.lambda_min()) * t * t;
+  }
+  o.uniform_lambdas.resize(c.num_uniform_lambdas());
+  if (c.num_uniform_lambdas() > 1 && !(c.uniform_lambda_max() > c.uniform_lambda_min()))
+    return Status::InvalidArgument(fmt::format(
+        "proposals.uniform_lambda_max: {} is not above uniform_lambda_min {}",
+        c.uniform_lambda_max(), c.uniform_lambda_min()));
+  for (int i = 0; i < c.num_uniform_lambdas(); ++i) {
+    const double t =
+        c.num_uniform_lambdas() == 1 ? 0.0 : static_cast<double>(i) / (c.num_uniform_lambdas() - 1);
+    o.uniform_lambdas[i] =
+        c.uniform_lambda_min() * std::pow(c.uniform_lambda_max() / c.uniform_lambda_min(), t);
+  }
+  o.min_area = c.min_area();
+  o.max_area_fraction = c.max_area_fraction();
+  HS_RETURN_IF_ERROR(o.Check().WithContext("proposals"));
+  return o;
+}
+
+struct FrameScene {
+  cv::Mat rgb;             // CV_8UC3 on the proposal grid
+  cv::Mat filled;          // CV_32FC1 filled depth, 0 = none
+  DepthImage measured;     // the measured depth on the grid (the filled one without a raw one)
+  Intrinsics camera;       // of the grid
+  SegmentScene segment;    // boundary, depth, points, normals, layout
+  ScenePoints scene;       // every other grid point, room frame (for the floor completion)
+  std::vector<int> scene_pixel;  // grid pixel of each scene point
+};
+
+StatusOr<FrameScene> PrepareScene(const holiscene::Frame& frame,
+                                  const holiscene::RoomLayout& layout, const cv::Mat& boundary) {
+  FrameScene s;
+  HS_ASSIGN_OR_RETURN(cv::Mat rgb, RgbOf(frame));
+  HS_ASSIGN_OR_RETURN(DepthImage filled, DepthOf(frame));
+  HS_ASSIGN_OR_RETURN(std::optional<DepthImage> raw, RawDepthOf(frame));
+  const int w = boundary.cols, h = boundary.rows;
+  const int factor = rgb.cols / w;
+  if (factor < 1 || rgb.cols / factor != w || rgb.rows / factor != h)
+    return Status::FailedPrecondition(fmt::format(
+        "frame {}: boundary maps are {}x{}, not the frame's {}x{} shrunk by an integer factor",
+        frame.id(), w, h, rgb.cols, rgb.rows));
+  cv::resize(rgb(cv::Rect(0, 0, w * factor, h * factor)), s.rgb, cv::Size(w, h), 0, 0,
+             cv::INTER_AREA);
+  s.filled = ShrinkDepth(filled, factor);
+  const cv::Mat measured = raw ? ShrinkDepth(*raw, factor) : s.filled;
+  s.measured.width = w;
+  s.measured.height = h;
+  s.measured.depth.assign(measured.ptr<float>(), measured.ptr<float>() + w * h);
+  const Intrinsics k = IntrinsicsOf(frame);
+  s.camera = {k.fx / factor, k.fy / factor, (k.cx + 0.5) / factor - 0.5,
+              (k.cy + 0.5) / factor - 0.5, w, h};
+  const Eigen::Matrix3d room_from_camera = ToMatrix(layout.room_from_camera());
+
+  SegmentScene& g = s.segment;
+  g.boundary = boundary;
+  g.depth = s.filled;
+  g.points.create(h, w, CV_32FC3);
+  g.points.setTo(cv::Scalar::all(std::numeric_limits<float>::quiet_NaN()));
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const float z = measured.at<float>(y, x);
+      if (!IsValidDepth(z)) continue;
+      const Eigen::Vector3d p = room_from_camera * BackProjectPixel(s.camera, x, y, z);
+      g.points.at<cv::Vec3f>(y, x) = cv::Vec3f(p.x(), p.y(), p.z());
+      if (x % 2 == 0 && y % 2 == 0) {
+        s.scene.points.push_back(p);
+        s.scene.object.push_back(-1);
+        s.scene_pixel.push_back(y * w + x);
+      }
+    }
+  // Normals of the filled depth on a stride-4 lattice, each pixel taking its nearest sample's.
+  DepthImage small{w, h, std::vector<float>(s.filled.ptr<float>(), s.filled.ptr<float>() + w * h)};
+  NormalOptions normal_options;
+  normal_options.stride = 4;
+  g.normals = cv::Mat(h, w, CV_32FC3, cv::Scalar::all(0));
+  auto oriented = ComputeOrientedPoints(small, s.camera, normal_options);
+  if (oriented.ok()) {
+    for (size_t i = 0; i < oriented->pixels.size(); ++i) {
+      const Eigen::Vector3d n = room_from_camera * oriented->normals[i];
+      const int u = oriented->pixels[i].x(), v = oriented->pixels[i].y();
+      for (int dy = -2; dy < 2; ++dy)
+        for (int dx = -2; dx < 2; ++dx)
+          if (v + dy >= 0 && u + dx >= 0 && v + dy < h && u + dx < w)
+          g.normals.at<cv::Vec3f>(v + dy, u + dx) = cv::Vec3f(n.x(), n.y(), n.z());
+    }
+  }
+  g.floor_found = layout.floor_found();
+  g.floor_height = layout.floor_height();
+  for (const holiscene::WallPlane& wall : layout.walls())
+    g.walls.emplace_back(Eigen::Vector3d(wall.normal().x(), wall.normal().y(), wall.normal().z()),
+                         wall.offset());
+  return s;
+}
+
+struct Segment {
+  cv::Mat mask;  // CV_8UC1
+  RunLengthMask rle;
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+  const CpmcSegment* cpmc = nullptr;
+  int problem = 0;
+};
+
+}  // namespace
+
+std::vector<const holiscene::GroundTruthObject*> EvaluatedObjects(const holiscene::FrameTruth& truth) {
+  std::vector<const holiscene::GroundTruthObject*> out;
+  for (const holiscene::GroundTruthObject& o : truth.objects())
+    if (o.has_cuboid() && !o.ignored() && !o.difficult()) out.push_back(&o);
+  return out;
+}
+
+StatusOr<holiscene::FrameProposals> ComputeFrameProposals(
+    const holiscene::Frame& frame, const holiscene::RoomLayout& layout,
+    const holiscene::BoundaryMaps& maps, const holiscene::ExperimentConfig& experiment,
+    ProposalTimings* timings) {
+  const holiscene::ProposalsConfig& config = experiment.proposals();
+  ProposalTimings local;
+  ProposalTimings& t = timings ? *timings : local;
+  HS_ASSIGN_OR_RETURN(const CpmcOptions cpmc_options, CpmcOptionsFrom(config));
+
+  auto t0 = Clock::now();
+  HS_ASSIGN_OR_RETURN(DecodedBoundaryMaps decoded, DecodeBoundaryMaps(maps, frame.id()));
+  HS_ASSIGN_OR_RETURN(FrameScene scene, PrepareScene(frame, layout, decoded.rgbd));
+  const int w = scene.rgb.cols, h = scene.rgb.rows;
+  t.prepare_ms += MsSince(t0);
+
+  t0 = Clock::now();
+  CpmcInput input{scene.rgb, scene.filled, decoded.rgbd, {}, 0};
+  int num_superpixels = 0;
+  if (config.superpixel_size() > 0) {
+    SuperpixelOptions sp;
+    sp.region_size = config.superpixel_size();
+    HS_ASSIGN_OR_RETURN(Superpixels superpixels,
+                        ComputeSuperpixels(scene.rgb, scene.filled, decoded.rgbd, sp));
+    input.nodes = superpixels.labels;
+    input.num_nodes = superpixels.count;
+    num_superpixels = superpixels.count;
+  }
+  t.superpixels_ms += MsSince(t0);
+
+  CpmcTimings cpmc_timings;
+  HS_ASSIGN_OR_RETURN(std::vector<CpmcSegment> cpmc,
+                      ComputeCpmcSegments(input, cpmc_options, &cpmc_timings));
+  t.models_ms += cpmc_timings.models_ms;
+  t.graph_ms += cpmc_timings.graph_ms;
+  t.max_flow_ms += cpmc_timings.max_flow_ms + cpmc_timings.collect_ms;
+  t.segments += static_cast<int64_t>(cpmc.size());
+
+  // Masks, near-duplicates out, then the cap taken in turn from each problem's segments.
+  t0 = Clock::now();
+  std::vector<std::vector<int>> pixels_of;  // node -> pixels
+  {
+    const int n = input.nodes.empty() ? w * h : input.num_nodes;
+    pixels_of.resize(n);
+    for (int i = 0; i < w * h; ++i)
+      pixels_of[input.nodes.empty() ? i : input.nodes.ptr<int>()[i]].push_back(i);
+  }
+  std::vector<Segment> segments;
+  // Segments kept so far by area, for the near-duplicate test (which needs similar areas).
+  std::multimap<int64_t, int> by_area;
+  std::vector<uint8_t> buffer(static_cast<size_t>(w) * h);
+  for (const CpmcSegment& c : cpmc) {
+    Segment s;
+    std::fill(buffer.begin(), buffer.end(), 0);
+    uint8_t* m = buffer.data();
+    s.x0 = w, s.y0 = h, s.x1 = 0, s.y1 = 0;
+    for (int v : c.nodes)
+      for (int p : pixels_of[v]) {
+        m[p] = 1;
+        const int x = p % w, y = p / w;
+        s.x0 = std::min(s.x0, x), s.y0 = std::min(s.y0, y);
+        s.x1 = std::max(s.x1, x + 1), s.y1 = std::max(s.y1, y + 1);
+      }
+    s.rle = EncodeMask(m, w, h);
+    s.cpmc = &c;
+    s.problem = c.seed * 8 + static_cast<int>(c.border);
+    // IoU >= t needs t <= area ratio <= 1 / t.
+    const double t_dup = config.duplicate_overlap();
+    bool duplicate = false;
+    for (auto it = by_area.lower_bound(static_cast<int64_t>(std::floor(t_dup * c.area)));
+         it != by_area.end() && it->first <= c.area / t_dup && !duplicate; ++it) {
+      const Segment& o = segments[it->second];
+      if (o.x1 <= s.x0 || s.x1 <= o.x0 || o.y1 <= s.y0 || s.y1 <= o.y0) continue;
+      duplicate = MaskIoU(o.rle, s.rle) >= t_dup;
+    }
+    if (duplicate) continue;
+    by_area.emplace(c.area, static_cast<int>(segments.size()));
+    segments.push_back(std::move(s));
+  }
+  std::vector<int> chosen;
+  if (config.max_proposals() > 0 && static_cast<int>(segments.size()) > config.max_proposals()) {
+    std::vector<std::vector<int>> by_problem;
+    std::vector<int> problem_ids;
+    for (size_t i = 0; i < segments.size(); ++i) {
+      auto it = std::find(problem_ids.begin(), problem_ids.end(), segments[i].problem);
+      if (it == problem_ids.end()) {
+        problem_ids.push_back(segments[i].problem);
+        by_problem.emplace_back();
+        it = problem_ids.end() - 1;
+      }
+      by_problem[it - problem_ids.begin()].push_back(static_cast<int>(i));
+    }
+    for (size_t round = 0; static_cast<int>(chosen.size()) < config.max_proposals(); ++round) {
+      bool any = false;
+      for (const std::vector<int>& list : by_problem)
+        if (round < list.size() && static_cast<int>(chosen.size()) < config.max_proposals()) {
+          chosen.push_back(list[round]);
+          any = true;
+        }
+      if (!any) break;
+    }
+    std::sort(chosen.begin(), chosen.end());
+  } else {
+    for (size_t i = 0; i < segments.size(); ++i) chosen.push_back(static_cast<int>(i));
+  }
+  t.select_ms += MsSince(t0);
+
+  CuboidFitOptions fit;
+  fit.quantile = config.quantile();
+  HS_RETURN_IF_ERROR(fit.Check().WithContext("proposals"));
+  const Eigen::Matrix3d camera_from_room = ToMatrix(layout.room_from_camera()).transpose();
+  holiscene::FrameProposals out;
+  out.set_frame_id(frame.id());
+  out.set_width(w);
+  out.set_height(h);
+  out.set_num_superpixels(num_superpixels);
+  ScenePoints& scene_points = scene.scene;
+  for (int index : chosen) {
+    Segment& s = segments[index];
+    t0 = Clock::now();
+    s.mask.create(h, w, CV_8UC1);
+    DecodeMask(s.rle, s.mask.ptr<uint8_t>());
+    const uint8_t* m = s.mask.ptr<uint8_t>();
+    std::vector<int> with_points;
+    for (int y = s.y0; y < s.y1; ++y)
+      for (int x = s.x0; x < s.x1; ++x)
+        if (m[y * w + x] && std::isfinite(scene.segment.points.at<cv::Vec3f>(y, x)[0]))
+          with_points.push_back(y * w + x);
+    SegmentBox box;
+    box.num_points = static_cast<int64_t>(with_points.size());
+    const size_t stride = std::max<size_t>(
+        1, (with_points.size() + config.max_fit_points() - 1) / config.max_fit_points());
+    std::vector<Eigen::Vector3d> points, normals;
+    for (size_t i = 0; i < with_points.size(); i += stride) {
+      const cv::Vec3f p = scene.segment.points.at<cv::Vec3f>(with_points[i] / w, with_points[i] % w);
+      const cv::Vec3f n = scene.segment.normals.at<cv::Vec3f>(with_points[i] / w, with_points[i] % w);
+      points.emplace_back(p[0], p[1], p[2]);
+      normals.emplace_back(n[0], n[1], n[2]);
+    }
+    if (static_cast<int>(points.size()) >= fit.min_points) {
+      auto fitted = FitCuboid(points, normals, fit);
+      if (fitted.ok()) {
+        box.has_cuboid = true;
+        box.cuboid = fitted->cuboid;
+        box.inside_fraction = fitted->inside_fraction;
+        if (layout.floor_found() && config.floor_snap_m() > 0) {
+          for (size_t i = 0; i < scene_points.points.size(); ++i)
+            scene_points.object[i] = m[scene.scene_pixel[i]] ? 0 : -1;
+          ExtendToFloor(layout.floor_height(), config.floor_snap_m(), config.max_free_fraction(),
+                        camera_from_room, scene.camera, scene.measured, scene_points, 0,
+                        &box.cuboid);
+        }
+        if (config.wall_snap_m() > 0)
+          ExtendToWalls(layout, config.wall_snap_m(), config.max_free_fraction(),
+                        camera_from_room, scene.camera, scene.measured, &box.cuboid);
+      }
+    }
+    t.fitting_ms += MsSince(t0);
+
+    t0 = Clock::now();
+    const SegmentCut cut{s.cpmc->lambda, s.cpmc->energy, s.cpmc->cut};
+    HS_ASSIGN_OR_RETURN(std::vector<float> features,
+                        ComputeSegmentFeatures(scene.segment, s.mask, cut, box));
+    holiscene::Proposal* p = out.add_proposals();
+    for (int32_t r : s.rle.runs) p->add_mask_runs(r);
+    p->set_x0(s.x0), p->set_y0(s.y0), p->set_x1(s.x1), p->set_y1(s.y1);
+    if (box.has_cuboid) CuboidToProto(box.cuboid, p->mutable_cuboid());
+    for (float f : features) p->add_features(f);
+    p->set_seed(s.cpmc->seed);
+    p->set_border(CpmcBorderName(s.cpmc->border));
+    p->set_lambda(s.cpmc->lambda);
+    p->set_area(static_cast<int32_t>(s.cpmc->area));
+    s.mask.release();
+    t.features_ms += MsSince(t0);
+  }
+  t.proposals += out.proposals_size();
+  return out;
+}
+
+StatusOr<StageKey> ProposalsStageKey(const StageContext& context) {
+  HS_ASSIGN_OR_RETURN(StageDefinition def, ProposalsDefinition(context));
+  return KeyOf(def);
+}
+StatusOr<StageKey> RankerStageKey(const StageContext& context) {
+  HS_ASSIGN_OR_RETURN(StageDefinition def, RankerDefinition(context));
+  return KeyOf(def);
+}
+StatusOr<StageKey> CandidatesStageKey(const StageContext& context) {
+  HS_ASSIGN_OR_RETURN(StageDefinition def, CandidatesDefinition(context));
+  return KeyOf(def);
+}
+
+StatusOr<StageRunSummary> RunProposalsStage(const StageContext& context) {
+  ArtifactStore& store = *context.store;
+  HS_ASSIGN_OR_RETURN(const StageDefinition def, ProposalsDefinition(context));
+  const StageKey& dataset = def.inputs[0];
+  const StageKey& layout = def.inputs[1];
+  const StageKey& boundaries = def.inputs[2];
+  for (const StageKey& key : def.inputs) HS_RETURN_IF_ERROR(RequireComplete(store, key));
+  HS_RETURN_IF_ERROR(CpmcOptionsFrom(context.experiment->proposals()).status());
+  HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, dataset));
+  holiscene::FeatureNames names;
+  for (const std::string& n : SegmentFeatureNames()) names.add_names(n);
+  const holiscene::ExperimentConfig& experiment = *context.experiment;
+  std::mutex mutex;
+  ProposalTimings total;
+  int64_t frames = 0;
+  HS_ASSIGN_OR_RETURN(StageRunSummary summary, RunPerFrameStage(
+      store, def, items,
+      [&](const std::string& item) -> StatusOr<std::unique_ptr<google::protobuf::Message>> {
+        holiscene::Frame frame;
+        HS_RETURN_IF_ERROR(store.Get(dataset.ItemKey(item), &frame));
+        holiscene::RoomLayout room;
+        HS_RETURN_IF_ERROR(store.Get(layout.ItemKey(item), &room));
+        holiscene::BoundaryMaps maps;
+        HS_RETURN_IF_ERROR(store.Get(boundaries.ItemKey(item), &maps));
+        ProposalTimings t;
+        HS_ASSIGN_OR_RETURN(holiscene::FrameProposals proposals,
+                            ComputeFrameProposals(frame, room, maps, experiment, &t));
+        {
+          std::lock_guard<std::mutex> lock(mutex);
+          ++frames;
+          total.prepare_ms += t.prepare_ms;
+          total.superpixels_ms += t.superpixels_ms;
+          total.models_ms += t.models_ms;
+          total.graph_ms += t.graph_ms;
+          total.max_flow_ms += t.max_flow_ms;
+          total.select_ms += t.select_ms;
+          total.fitting_ms += t.fitting_ms;
+          total.features_ms += t.features_ms;
+          total.segments += t.segments;
+          total.proposals += t.proposals;
+        }
+        return std::unique_ptr<google::protobuf::Message>(
+            std::make_unique<holiscene::FrameProposals>(std::move(proposals)));
+      },
+      context.runner, {{"@features", &names}}));
+  if (frames > 0) {
+    const double n = static_cast<double>(frames);
+    spdlog::info(
+        "proposals: per frame {:.0f} segments, {:.0f} kept; ms: prepare {:.1f}, superpixels {:.1f}, "
+        "k-means and unaries {:.1f}, graph {:.1f}, max-flow {:.1f}, selection {:.1f}, cuboids "
+        "{:.1f}, features {:.1f}",
+        total.segments / n, total.proposals / n, total.prepare_ms / n, total.superpixels_ms / n,
+        total.models_ms / n, total.graph_ms / n, total.max_flow_ms / n, total.select_ms / n,
+        total.fitting_ms / n, total.features_ms / n);
+  }
+  return summary;
+}
+
+namespace {
+
+// One training row: a proposal's features and its best 3D IoU with its frame's truth.
+struct RankerRows {
+  std::vector<double> features;  // row-major
+  std::vector<double> targets;
+  int num_features = 0;
+  int frames = 0;
+};
+
+StatusOr<RankerRows> CollectRankerRows(ArtifactStore& store, const StageKey& proposals,
+                                       const StageKey& truth,
+                                       const std::vector<std::string>& frames) {
+  RankerRows rows;
+  rows.num_features = static_cast<int>(SegmentFeatureNames().size());
+  for (const std::string& item : frames) {
+    holiscene::FrameProposals fp;
+    HS_RETURN_IF_ERROR(store.Get(proposals.ItemKey(item), &fp));
+    holiscene::FrameTruth ft;
+    HS_RETURN_IF_ERROR(store.Get(truth.ItemKey(item), &ft));
+    const auto objects = EvaluatedObjects(ft);
+    std::vector<Cuboid> gt;
+    for (const auto* o : objects) gt.push_back(CuboidFromProto(o->cuboid()));
+    ++rows.frames;
+    for (int i = 0; i < fp.proposals_size(); ++i) {
+      const holiscene::Proposal& p = fp.proposals(i);
+      if (p.features_size() != rows.num_features)
+        return Status::Corruption(fmt::format(
+            "{}: proposal {} has {} features, the code has {}: rerun hs-extract proposals",
+            proposals.ItemKey(item), i, p.features_size(), rows.num_features));
+      double best = 0;
+      if (p.has_cuboid()) {
+        const Cuboid c = CuboidFromProto(p.cuboid());
+        for (const Cuboid& g : gt) best = std::max(best, IoU3d(c, g));
+      }
+      rows.features.insert(rows.features.end(), p.features().begin(), p.features().end());
+      rows.targets.push_back(best);
+    }
+  }
+  return rows;
+}
+
+// An even subset of `n` rows of at most `k`.
+std::vector<size_t> EvenSubset(size_t n, size_t k) {
+  std::vector<size_t> out;
+  if (n <= k) {
+    for (size_t i = 0; i < n; ++i) out.push_back(i);
+    return out;
+  }
+  for (size_t i = 0; i < k; ++i) out.push_back(i * n / k);
+  return out;
+}
+
+void TakeRows(const RankerRows& rows, const std::vector<size_t>& subset, std::vector<double>* x,
+              std::vector<double>* y) {
+  x->clear();
+  y->clear();
+  for (size_t r : subset) {
+    x->insert(x->end(), rows.features.begin() + r * rows.num_features,
+              rows.features.begin() + (r + 1) * rows.num_features);
+    y->push_back(rows.targets[r]);
+  }
+}
+
+}  // namespace
+
+StatusOr<StageRunSummary> RunRankerStage(const StageContext& context) {
+  ArtifactStore& store = *context.store;
+  const holiscene::RankerConfig& config = context.experiment->ranker();
+  HS_ASSIGN_OR_RETURN(const StageDefinition def, RankerDefinition(context));
+  const StageKey& proposals = def.inputs[0];
+  const StageKey& truth = def.inputs[1];
+  HS_RETURN_IF_ERROR(RequireComplete(store, proposals));
+  HS_RETURN_IF_ERROR(RequireComplete(store, truth));
+  if (auto m = ReadManifest(store, KeyOf(def)); m.ok() && m->complete()) {
+    StageRunSummary hit;
+    hit.key = KeyOf(def);
+    hit.cache_hit = true;
+    return hit;
+  }
+  HS_ASSIGN_OR_RETURN(StageKey dataset,
+                      DatasetStageKey(*context.experiment, context.experiment_dir));
+  holiscene::Split split;
+  HS_RETURN_IF_ERROR(store.Get(dataset.ItemKey("@split"), &split));
+  std::vector<std::string> train(split.train().begin(), split.train().end());
+  if (train.empty())
+    return Status::FailedPrecondition(
+        "ranker: the dataset's @split has no training frames to learn the ranker from");
+  HS_ASSIGN_OR_RETURN(RankerRows rows, CollectRankerRows(store, proposals, truth, train));
+  if (rows.targets.size() < 10)
+    return Status::FailedPrecondition(fmt::format(
+        "ranker: {} training proposals in {} frames; need at least 10", rows.targets.size(),
+        rows.frames));
+
+  std::vector<double> c_values(config.c_values().begin(), config.c_values().end());
+  std::vector<double> gamma_values(config.gamma_values().begin(), config.gamma_values().end());
+  if (c_values.empty()) c_values = {1, 4, 16};
+  if (gamma_values.empty()) gamma_values = {0.01, 0.03, 0.1};
+  SvmOptions options;
+  options.type = SvmType::kEpsilonSvr;
+  options.epsilon = config.epsilon();
+  options.seed = context.experiment->seed();
+  const size_t n = rows.targets.size();
+  const std::vector<size_t> train_rows = EvenSubset(n, config.max_samples());
+  // The cross-validation rows: an even subset of the training rows.
+  std::vector<size_t> cv_rows;
+  for (size_t i : EvenSubset(train_rows.size(), config.cv_samples())) cv_rows.push_back(train_rows[i]);
+  std::vector<double> x, y;
+  TakeRows(rows, cv_rows, &x, &y);
+  spdlog::info("ranker: {} proposals in {} training frames; cross-validating {} x {} cells on {} "
+               "rows, {} folds",
+               n, rows.frames, c_values.size(), gamma_values.size(), cv_rows.size(),
+               config.cv_folds());
+  HS_ASSIGN_OR_RETURN(SvmGridSearchResult grid,
+                      GridSearchSvm(x, rows.num_features, y, options, c_values, gamma_values,
+                                    config.cv_folds()));
+  const SvmGridCell& best = grid.best();
+  options.c = best.c;
+  options.gamma = best.gamma;
+  TakeRows(rows, train_rows, &x, &y);
+  spdlog::info("ranker: C {} gamma {} (cross-validated correlation {:.3f}); training on {} rows",
+               best.c, best.gamma, best.correlation, train_rows.size());
+  HS_ASSIGN_OR_RETURN(holiscene::SvmModel svm, TrainSvm(x, rows.num_features, y, options));
+
+  holiscene::RankerModel model;
+  *model.mutable_svm() = std::move(svm);
+  for (const std::string& name : SegmentFeatureNames()) model.add_feature_names(name);
+  model.set_train_samples(static_cast<int>(train_rows.size()));
+  model.set_train_frames(rows.frames);
+  model.set_c(best.c);
+  model.set_gamma(best.gamma);
+  model.set_cv_correlation(best.correlation);
+  model.set_cv_mse(best.mean_squared_error);
+  model.set_cv_samples(static_cast<int>(cv_rows.size()));
+  model.set_cv_folds(config.cv_folds());
+  for (const SvmGridCell& cell : grid.cells) {
+    holiscene::RankerCvCell* c = model.add_cv_grid();
+    c->set_c(cell.c);
+    c->set_gamma(cell.gamma);
+    c->set_correlation(cell.correlation);
+    c->set_mse(cell.mean_squared_error);
+  }
+  double mean = 0;
+  for (double v : y) mean += v;
+  model.set_mean_target(y.empty() ? 0 : mean / y.size());
+  return RunPerFrameStage(store, def, {}, nullptr, context.runner, {{"@model", &model}});
+}
+
+StatusOr<StageRunSummary> RunCandidatesStage(const StageContext& context) {
+  ArtifactStore& store = *context.store;
+  const holiscene::CandidatesConfig& config = context.experiment->candidates();
+  HS_ASSIGN_OR_RETURN(const StageDefinition def, CandidatesDefinition(context));
+  const StageKey& proposals = def.inputs[0];
+  const StageKey& ranker = def.inputs[1];
+  HS_RETURN_IF_ERROR(RequireComplete(store, proposals));
+  HS_RETURN_IF_ERROR(RequireComplete(store, ranker));
+  NmsOptions nms;
+  if (config.overlap() == "region") nms.overlap = NmsOverlap::kRegionIoU;
+  else if (config.overlap() == "iou3d") nms.overlap = NmsOverlap::kCuboidIoU3d;
+  else
+    return Status::InvalidArgument(fmt::format(
+        "candidates.overlap: \"{}\" is neither \"region\" nor \"iou3d\"", config.overlap()));
+  nms.threshold = config.nms_overlap();
+  nms.max_keep = config.max_candidates();
+  HS_RETURN_IF_ERROR(nms.Check().WithContext("candidates"));
+  holiscene::RankerModel model;
+  HS_RETURN_IF_ERROR(store.Get(ranker.ItemKey("@model"), &model));
+  HS_ASSIGN_OR_RETURN(SvmPredictor predictor, SvmPredictor::Create(model.svm()));
+  HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, proposals));
+  return RunPerFrameStage(
+      store, def, items,
+      [&](const std::string& item) -> StatusOr<std::unique_ptr<google::protobuf::Message>> {
+        holiscene::FrameProposals fp;
+        HS_RETURN_IF_ERROR(store.Get(proposals.ItemKey(item), &fp));
+        std::vector<int> index;
+        std::vector<double> scores;
+        std::vector<RunLengthMask> masks;
+        std::vector<Cuboid> cuboids;
+        for (int i = 0; i < fp.proposals_size(); ++i) {
+          const holiscene::Proposal& p = fp.proposals(i);
+          if (!p.has_cuboid()) continue;
+          if (p.features_size() != predictor.num_features())
+            return Status::Corruption(fmt::format(
+                "{}: proposal {} has {} features, the ranker takes {}: rerun the proposals and "
+                "the ranker", proposals.ItemKey(item), i, p.features_size(),
+                predictor.num_features()));
+          std::vector<double> row(p.features().begin(), p.features().end());
+          const double score = predictor.Predict(row);
+          index.push_back(i);
+          scores.push_back(score);
+          masks.push_back(RunLengthMask{fp.width(), fp.height(),
+                                        std::vector<int32_t>(p.mask_runs().begin(),
+                                                             p.mask_runs().end())});
+          cuboids.push_back(CuboidFromProto(p.cuboid()));
+        }
+        auto out = std::make_unique<holiscene::FrameCandidates>();
+        out->set_frame_id(item);
+        std::vector<int> order(index.size());
+        for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+        std::stable_sort(order.begin(), order.end(),
+                         [&](int a, int b) { return scores[a] > scores[b]; });
+        for (int o : order) {
+          out->add_ranked(index[o]);
+          out->add_scores(static_cast<float>(scores[o]));
+        }
+        HS_ASSIGN_OR_RETURN(std::vector<int> kept,
+                            NonMaximumSuppression(scores, NmsCandidates{masks, {}, cuboids}, nms));
+        for (int k : kept) out->add_kept(index[k]);
+        return std::unique_ptr<google::protobuf::Message>(std::move(out));
+      },
+      context.runner);
+}
+
+}  // namespace hs

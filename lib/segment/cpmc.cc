@@ -1,0 +1,512 @@
+// CPMC-RGBD segments. See cpmc.h.
+#include "lib/segment/cpmc.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <unordered_map>
+
+#include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
+
+#include "lib/segment/max_flow.h"
+#include "lib/segment/superpixels.h"
+
+namespace hs {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// Per-pixel features of the unary: CIELab / 100 and depth (metres, 0 = missing).
+struct PixelFeatures {
+  int width = 0, height = 0;
+  std::vector<float> lab;    // 3 per pixel
+  std::vector<float> depth;  // 1 per pixel
+};
+
+PixelFeatures FeaturesOf(const cv::Mat& rgb, const cv::Mat& depth) {
+  PixelFeatures f;
+  f.width = rgb.cols;
+  f.height = rgb.rows;
+  cv::Mat rgb_f, lab;
+  rgb.convertTo(rgb_f, CV_32FC3, 1.0 / 255.0);
+  cv::cvtColor(rgb_f, lab, cv::COLOR_RGB2Lab);  // L in [0, 100], a and b about +-100
+  const size_t n = static_cast<size_t>(f.width) * f.height;
+  f.lab.resize(3 * n);
+  f.depth.resize(n);
+  for (int y = 0; y < f.height; ++y) {
+    const cv::Vec3f* row = lab.ptr<cv::Vec3f>(y);
+    const float* d = depth.ptr<float>(y);
+    for (int x = 0; x < f.width; ++x) {
+      const size_t i = static_cast<size_t>(y) * f.width + x;
+      for (int c = 0; c < 3; ++c) f.lab[3 * i + c] = row[x][c] / 100.0f;
+      f.depth[i] = std::isfinite(d[x]) && d[x] > 0 ? d[x] : 0.0f;
+    }
+  }
+  return f;
+}
+
+// A colour-depth model: k-means centres of a set of pixels.
+struct Centre {
+  float lab[3] = {0, 0, 0};
+  float depth = 0;
+  bool has_depth = false;
+};
+
+// The unary's distance of pixel i to centre c (see cpmc.h).
+inline float Distance(const PixelFeatures& f, size_t i, const Centre& c, float alpha) {
+  const float* p = &f.lab[3 * i];
+  const float colour = std::abs(p[0] - c.lab[0]) + std::abs(p[1] - c.lab[1]) +
+                       std::abs(p[2] - c.lab[2]);
+  if (!c.has_depth || f.depth[i] <= 0) return colour;
+  return alpha * colour + (1 - alpha) * std::abs(f.depth[i] - c.depth);
+}
+
+// k-means (Lloyd) over the pixels `pixels` in the weighted space (alpha * Lab, (1 - alpha) * D),
+// from the farthest-point initialisation (the first centre is the pixel nearest the mean).
+// Pixels with depth are clustered when there are any; the others then do not count.
+std::vector<Centre> KMeansModel(const PixelFeatures& f, const std::vector<int>& all_pixels,
+                                const CpmcOptions& options) {
+  std::vector<int> with_depth;
+  for (int p : all_pixels)
+    if (f.depth[p] > 0) with_depth.push_back(p);
+  const bool use_depth = !with_depth.empty();
+  const std::vector<int>& source = use_depth ? with_depth : all_pixels;
+  std::vector<int> pixels;
+  const size_t stride =
+      std::max<size_t>(1, (source.size() + options.kmeans_max_points - 1) / options.kmeans_max_points);
+  for (size_t i = 0; i < source.size(); i += stride) pixels.push_back(source[i]);
+  if (pixels.empty()) return {};
+
+  const float a = static_cast<float>(options.alpha);
+  const int dims = use_depth ? 4 : 3;
+  auto point = [&](int p, float* out) {
+    for (int c = 0; c < 3; ++c) out[c] = (use_depth ? a : 1.0f) * f.lab[3 * p + c];
+    if (use_depth) out[3] = (1 - a) * f.depth[p];
+  };
+  const size_t n = pixels.size();
+  std::vector<float> x(n * dims);
+  for (size_t i = 0; i < n; ++i) point(pixels[i], &x[i * dims]);
+  auto dist2 = [&](const float* p, const float* q) {
+    float s = 0;
+    for (int c = 0; c < dims; ++c) s += (p[c] - q[c]) * (p[c] - q[c]);
+    return s;
+  };
+
+  const int k = static_cast<int>(std::min<size_t>(options.kmeans_k, n));
+  std::vector<float> centres(static_cast<size_t>(k) * dims, 0.0f);
+  {
+    std::vector<double> mean(dims, 0.0);
+    for (size_t i = 0; i < n; ++i)
+      for (int c = 0; c < dims; ++c) mean[c] += x[i * dims + c];
+    std::vector<float> m(dims);
+    for (int c = 0; c < dims; ++c) m[c] = static_cast<float>(mean[c] / n);
+    size_t first = 0;
+    float best = std::numeric_limits<float>::max();
+    for (size_t i = 0; i < n; ++i) {
+      const float d = dist2(&x[i * dims], m.data());
+      if (d < best) best = d, first = i;
+    }
+    std::copy_n(&x[first * dims], dims, centres.data());
+    std::vector<float> nearest(n, std::numeric_limits<float>::max());
+    for (int j = 1; j < k; ++j) {
+      size_t far = 0;
+      float far_d = -1;
+      for (size_t i = 0; i < n; ++i) {
+        nearest[i] = std::min(nearest[i], dist2(&x[i * dims], &centres[(j - 1) * dims]));
+        if (nearest[i] > far_d) far_d = nearest[i], far = i;
+      }
+      std::copy_n(&x[far * dims], dims, &centres[static_cast<size_t>(j) * dims]);
+    }
+  }
+  std::vector<int> assign(n, 0);
+  std::vector<double> sums(static_cast<size_t>(k) * dims);
+  std::vector<int> counts(k);
+  for (int it = 0; it < options.kmeans_iterations; ++it) {
+    bool changed = it == 0;
+    for (size_t i = 0; i < n; ++i) {
+      int best_j = 0;
+      float best = std::numeric_limits<float>::max();
+      for (int j = 0; j < k; ++j) {
+        const float d = dist2(&x[i * dims], &centres[static_cast<size_t>(j) * dims]);
+        if (d < best) best = d, best_j = j;
+      }
+      if (assign[i] != best_j) changed = true;
+      assign[i] = best_j;
+    }
+    if (!changed) break;
+    std::fill(sums.begin(), sums.end(), 0.0);
+    std::fill(counts.begin(), counts.end(), 0);
+    for (size_t i = 0; i < n; ++i) {
+      ++counts[assign[i]];
+      for (int c = 0; c < dims; ++c) sums[assign[i] * dims + c] += x[i * dims + c];
+    }
+    for (int j = 0; j < k; ++j)
+      if (counts[j] > 0)
+        for (int c = 0; c < dims; ++c)
+          centres[static_cast<size_t>(j) * dims + c] = static_cast<float>(sums[j * dims + c] / counts[j]);
+  }
+  std::vector<Centre> model(k);
+  for (int j = 0; j < k; ++j) {
+    const float* c = &centres[static_cast<size_t>(j) * dims];
+    for (int d = 0; d < 3; ++d) model[j].lab[d] = use_depth ? c[d] / a : c[d];
+    if (use_depth) {
+      model[j].depth = c[3] / (1 - a);
+      model[j].has_depth = true;
+    }
+  }
+  // alpha = 0 or 1 makes the weighted space degenerate in one part; the centres then come from
+  // the cluster means directly.
+  if (use_depth && (a <= 0 || a >= 1)) {
+    std::vector<double> s(static_cast<size_t>(k) * 4, 0.0);
+    std::vector<int> cnt(k, 0);
+    for (size_t i = 0; i < n; ++i) {
+      const int p = pixels[i];
+      ++cnt[assign[i]];
+      for (int d = 0; d < 3; ++d) s[assign[i] * 4 + d] += f.lab[3 * p + d];
+      s[assign[i] * 4 + 3] += f.depth[p];
+    }
+    for (int j = 0; j < k; ++j)
+      if (cnt[j] > 0) {
+        for (int d = 0; d < 3; ++d) model[j].lab[d] = static_cast<float>(s[j * 4 + d] / cnt[j]);
+        model[j].depth = static_cast<float>(s[j * 4 + 3] / cnt[j]);
+      }
+  }
+  return model;
+}
+
+// min_j d(i, c_j) for every pixel, as a CV_32FC1 image.
+cv::Mat NearestCentreDistance(const PixelFeatures& f, const std::vector<Centre>& model,
+                              float alpha) {
+  cv::Mat out(f.height, f.width, CV_32FC1);
+  float* o = out.ptr<float>();
+  const size_t n = static_cast<size_t>(f.width) * f.height;
+  for (size_t i = 0; i < n; ++i) {
+    float best = std::numeric_limits<float>::max();
+    for (const Centre& c : model) best = std::min(best, Distance(f, i, c, alpha));
+    o[i] = model.empty() ? 0.0f : best;
+  }
+  return out;
+}
+
+bool OnBorder(CpmcBorder border, int x, int y, int width, int height, int band) {
+  const bool left = x < band, right = x >= width - band, top = y < band,
+             bottom = y >= height - band;
+  switch (border) {
+    case CpmcBorder::kAll: return left || right || top || bottom;
+    case CpmcBorder::kNoBottom: return left || right || top;
+    case CpmcBorder::kNoTop: return left || right || bottom;
+    case CpmcBorder::kNoLeft: return right || top || bottom;
+    case CpmcBorder::kNoRight: return left || top || bottom;
+  }
+  return false;
+}
+
+Status CheckImage(const cv::Mat& m, int type, const cv::Size& size, const char* field) {
+  if (m.empty()) return Status::InvalidArgument(fmt::format("{}: empty image", field));
+  if (m.type() != type)
+    return Status::InvalidArgument(fmt::format("{}: wrong pixel type {}", field, m.type()));
+  if (m.size() != size)
+    return Status::InvalidArgument(fmt::format("{}: size {}x{} differs from the rgb's {}x{}",
+                                               field, m.cols, m.rows, size.width, size.height));
+  return Status::OK();
+}
+
+}  // namespace
+
+StatusOr<CpmcBorder> ParseCpmcBorder(const std::string& name) {
+  for (CpmcBorder b : {CpmcBorder::kAll, CpmcBorder::kNoBottom, CpmcBorder::kNoTop,
+                       CpmcBorder::kNoLeft, CpmcBorder::kNoRight})
+    if (name == CpmcBorderName(b)) return b;
+  return Status::InvalidArgument(fmt::format(
+      "borders: unknown background variant \"{}\" (all, no_bottom, no_top, no_left, no_right)",
+      name));
+}
+
+const char* CpmcBorderName(CpmcBorder border) {
+  switch (border) {
+    case CpmcBorder::kAll: return "all";
+    case CpmcBorder::kNoBottom: return "no_bottom";
+    case CpmcBorder::kNoTop: return "no_top";
+    case CpmcBorder::kNoLeft: return "no_left";
+    case CpmcBorder::kNoRight: return "no_right";
+  }
+  return "?";
+}
+
+std::vector<double> CpmcOptions::DefaultCpmcLambdas() {
+  std::vector<double> l(20);
+  for (int i = 0; i < 20; ++i) l[i] = -2.0 + 8.0 * (i / 19.0) * (i / 19.0);
+  return l;
+}
+
+Status CpmcOptions::Check() const {
+  auto bad = [](const char* field, const std::string& what) {
+    return Status::InvalidArgument(fmt::format("{}: {}", field, what));
+  };
+  if (grid < 1) return bad("grid", fmt::format("{} is below 1", grid));
+  if (seed_size < 1) return bad("seed_size", fmt::format("{} is below 1", seed_size));
+  if (borders.empty()) return bad("borders", "no background variant");
+  if (border_width < 1) return bad("border_width", fmt::format("{} is below 1", border_width));
+  if (!(alpha >= 0 && alpha <= 1)) return bad("alpha", fmt::format("{} is outside [0, 1]", alpha));
+  if (!(gamma > 0) || !std::isfinite(gamma)) return bad("gamma", fmt::format("{} is not > 0", gamma));
+  if (kmeans_k < 1) return bad("kmeans_k", fmt::format("{} is below 1", kmeans_k));
+  if (kmeans_iterations < 1)
+    return bad("kmeans_iterations", fmt::format("{} is below 1", kmeans_iterations));
+  if (kmeans_max_points < 1)
+    return bad("kmeans_max_points", fmt::format("{} is below 1", kmeans_max_points));
+  if (!(sigma_sq > 0) || !std::isfinite(sigma_sq))
+    return bad("sigma_sq", fmt::format("{} is not > 0", sigma_sq));
+  if (!(pairwise_weight >= 0) || !std::isfinite(pairwise_weight))
+    return bad("pairwise_weight", fmt::format("{} is not >= 0", pairwise_weight));
+  if (lambdas.empty() && uniform_lambdas.empty())
+    return bad("lambdas", "empty schedule (and no uniform_lambdas)");
+  for (const auto* list : {&lambdas, &uniform_lambdas}) {
+    const char* name = list == &lambdas ? "lambdas" : "uniform_lambdas";
+    for (size_t i = 0; i < list->size(); ++i) {
+      const double l = (*list)[i];
+      if (!std::isfinite(l)) return bad(name, fmt::format("[{}] is not finite", i));
+      if (list == &uniform_lambdas && !(l > 0)) return bad(name, fmt::format("[{}] is not > 0", i));
+      if (i > 0 && !(l > (*list)[i - 1]))
+        return bad(name, fmt::format("[{}] = {} is not above [{}]", i, l, i - 1));
+    }
+  }
+  if (min_area < 1) return bad("min_area", fmt::format("{} is below 1", min_area));
+  if (!(max_area_fraction > 0 && max_area_fraction <= 1))
+    return bad("max_area_fraction", fmt::format("{} is outside (0, 1]", max_area_fraction));
+  return Status::OK();
+}
+
+StatusOr<std::vector<CpmcSegment>> ComputeCpmcSegments(const CpmcInput& input,
+                                                       const CpmcOptions& options,
+                                                       CpmcTimings* timings) {
+  HS_RETURN_IF_ERROR(options.Check());
+  if (input.rgb.empty() || input.rgb.type() != CV_8UC3)
+    return Status::InvalidArgument("rgb: expected a non-empty CV_8UC3 image");
+  const cv::Size size = input.rgb.size();
+  HS_RETURN_IF_ERROR(CheckImage(input.depth, CV_32FC1, size, "depth"));
+  HS_RETURN_IF_ERROR(CheckImage(input.boundary, CV_32FC1, size, "boundary"));
+  const int width = size.width, height = size.height;
+  const int num_pixels = width * height;
+
+  cv::Mat nodes = input.nodes;
+  int num_nodes = input.num_nodes;
+  if (nodes.empty()) {
+    nodes.create(size, CV_32SC1);
+    for (int i = 0; i < num_pixels; ++i) nodes.ptr<int>()[i] = i;
+    num_nodes = num_pixels;
+  } else {
+    HS_RETURN_IF_ERROR(CheckImage(nodes, CV_32SC1, size, "nodes"));
+    if (num_nodes < 1) return Status::InvalidArgument("num_nodes: must be >= 1");
+    for (int i = 0; i < num_pixels; ++i) {
+      const int v = nodes.ptr<int>()[i];
+      if (v < 0 || v >= num_nodes)
+        return Status::InvalidArgument(
+            fmt::format("nodes: pixel {} has node {} outside [0, {})", i, v, num_nodes));
+    }
+  }
+  if (!nodes.isContinuous()) nodes = nodes.clone();
+  const int* node_of = nodes.ptr<int>();
+  CpmcTimings local;
+  CpmcTimings& t = timings ? *timings : local;
+
+  // The graph: node areas, pixels per node and contracted pairwise capacities.
+  auto t0 = Clock::now();
+  std::vector<int64_t> area(num_nodes, 0);
+  for (int i = 0; i < num_pixels; ++i) ++area[node_of[i]];
+  std::vector<int> node_start(num_nodes + 1, 0), node_pixels(num_pixels);
+  for (int v = 0; v < num_nodes; ++v) node_start[v + 1] = node_start[v] + static_cast<int>(area[v]);
+  {
+    std::vector<int> fill(node_start.begin(), node_start.end() - 1);
+    for (int i = 0; i < num_pixels; ++i) node_pixels[fill[node_of[i]]++] = i;
+  }
+  std::vector<SuperpixelEdge> edges;
+  {
+    cv::Mat b = input.boundary;
+    cv::Mat right(size, CV_32FC1, cv::Scalar(0)), down(size, CV_32FC1, cv::Scalar(0)),
+        down_right(size, CV_32FC1, cv::Scalar(0)), down_left(size, CV_32FC1, cv::Scalar(0));
+    const float inv_sigma = static_cast<float>(1.0 / options.sigma_sq);
+    const float w = static_cast<float>(options.pairwise_weight);
+    const float w_diag = static_cast<float>(options.pairwise_weight / std::sqrt(2.0));
+    auto g = [&](float p, float q) {
+      float m = std::max(p, q);
+      if (!std::isfinite(m)) m = 1.0f;
+      return std::exp(-std::clamp(m, 0.0f, 1.0f) * inv_sigma);
+    };
+    for (int y = 0; y < height; ++y) {
+      const float* row = b.ptr<float>(y);
+      const float* next = y + 1 < height ? b.ptr<float>(y + 1) : nullptr;
+      for (int x = 0; x < width; ++x) {
+        if (x + 1 < width) right.at<float>(y, x) = w * g(row[x], row[x + 1]);
+        if (next) {
+          down.at<float>(y, x) = w * g(row[x], next[x]);
+          if (x + 1 < width) down_right.at<float>(y, x) = w_diag * g(row[x], next[x + 1]);
+          if (x > 0) down_left.at<float>(y, x) = w_diag * g(row[x], next[x - 1]);
+        }
+      }
+    }
+    HS_ASSIGN_OR_RETURN(edges, ContractPixelEdges(nodes, num_nodes,
+                                                  PixelPairWeights{right, down, down_right, down_left}));
+  }
+  t.graph_ms += MsSince(t0);
+
+  // The models: the border's per variant, the seed's per seed.
+  t0 = Clock::now();
+  const PixelFeatures features = FeaturesOf(input.rgb, input.depth);
+  const float alpha = static_cast<float>(options.alpha);
+  const int num_borders = static_cast<int>(options.borders.size());
+  std::vector<std::vector<double>> border_sum(num_borders);  // sum of d_b per node
+  std::vector<std::vector<uint8_t>> is_background(num_borders);
+  for (int bi = 0; bi < num_borders; ++bi) {
+    std::vector<int> pixels;
+    is_background[bi].assign(num_nodes, 0);
+    for (int y = 0; y < height; ++y)
+      for (int x = 0; x < width; ++x)
+        if (OnBorder(options.borders[bi], x, y, width, height, options.border_width)) {
+          pixels.push_back(y * width + x);
+          is_background[bi][node_of[y * width + x]] = 1;
+        }
+    const cv::Mat d = NearestCentreDistance(features, KMeansModel(features, pixels, options), alpha);
+    HS_ASSIGN_OR_RETURN(border_sum[bi], SumPerLabel(nodes, num_nodes, d));
+  }
+  struct Seed {
+    std::vector<int> nodes;
+    std::vector<double> sum;  // sum of d_f per node
+  };
+  const int num_seeds = options.grid * options.grid;
+  std::vector<Seed> seeds(num_seeds);
+  for (int j = 0; j < options.grid; ++j)
+    for (int i = 0; i < options.grid; ++i) {
+      Seed& s = seeds[j * options.grid + i];
+      const int cx = static_cast<int>(std::lround((i + 1.0) * width / (options.grid + 1.0)));
+      const int cy = static_cast<int>(std::lround((j + 1.0) * height / (options.grid + 1.0)));
+      const int x0 = std::clamp(cx - options.seed_size / 2, 0, width - 1);
+      const int y0 = std::clamp(cy - options.seed_size / 2, 0, height - 1);
+      for (int y = y0; y < std::min(height, y0 + options.seed_size); ++y)
+        for (int x = x0; x < std::min(width, x0 + options.seed_size); ++x)
+          s.nodes.push_back(node_of[y * width + x]);
+      std::sort(s.nodes.begin(), s.nodes.end());
+      s.nodes.erase(std::unique(s.nodes.begin(), s.nodes.end()), s.nodes.end());
+      std::vector<int> region;
+      for (int v : s.nodes)
+        region.insert(region.end(), node_pixels.begin() + node_start[v],
+                      node_pixels.begin() + node_start[v + 1]);
+      const cv::Mat d =
+          NearestCentreDistance(features, KMeansModel(features, region, options), alpha);
+      HS_ASSIGN_OR_RETURN(s.sum, SumPerLabel(nodes, num_nodes, d));
+    }
+  t.models_ms += MsSince(t0);
+
+  // The problems.
+  ParametricProblem problem;
+  problem.num_nodes = num_nodes;
+  problem.edges.reserve(edges.size());
+  double edge_total = 0;
+  for (const SuperpixelEdge& e : edges) {
+    problem.edges.push_back({e.a, e.b, e.weight, e.weight});
+    edge_total += 2 * e.weight;
+  }
+  double lambda_max_abs = 0;
+  for (const auto* list : {&options.lambdas, &options.uniform_lambdas})
+    if (!list->empty())
+      lambda_max_abs = std::max({lambda_max_abs, std::abs(list->front()), std::abs(list->back())});
+  // Node adjacency, for the connected part of a figure that holds its seed.
+  std::vector<int> adjacency_start(num_nodes + 1, 0), adjacency;
+  {
+    for (const SuperpixelEdge& e : edges) ++adjacency_start[e.a + 1], ++adjacency_start[e.b + 1];
+    for (int v = 0; v < num_nodes; ++v) adjacency_start[v + 1] += adjacency_start[v];
+    adjacency.resize(adjacency_start[num_nodes]);
+    std::vector<int> fill(adjacency_start.begin(), adjacency_start.end() - 1);
+    for (const SuperpixelEdge& e : edges) adjacency[fill[e.a]++] = e.b, adjacency[fill[e.b]++] = e.a;
+  }
+  std::vector<uint8_t> component(num_nodes);
+  std::vector<int> stack;
+  std::vector<CpmcSegment> segments;
+  std::unordered_map<uint64_t, std::vector<int>> seen;  // hash of node set -> segment indices
+  const int64_t max_area =
+      static_cast<int64_t>(std::floor(options.max_area_fraction * num_pixels));
+  for (int si = 0; si < num_seeds; ++si) {
+    const Seed& seed = seeds[si];
+    for (int problem_index = 0; problem_index < 2 * num_borders; ++problem_index) {
+      const int bi = problem_index % num_borders;
+      const bool uniform = problem_index >= num_borders;
+      const std::vector<double>& lambdas = uniform ? options.uniform_lambdas : options.lambdas;
+      if (lambdas.empty()) continue;
+      bool clash = false;
+      for (int v : seed.nodes) clash = clash || is_background[bi][v];
+      if (clash) continue;
+      t0 = Clock::now();
+      problem.source_a.assign(num_nodes, 0.0);
+      problem.source_b.assign(num_nodes, 0.0);
+      problem.sink_a.assign(num_nodes, 0.0);
+      problem.sink_b.assign(num_nodes, 0.0);
+      double total = edge_total + 1;
+      for (int v = 0; v < num_nodes; ++v) {
+        problem.source_a[v] = uniform ? 0.0 : options.gamma * (border_sum[bi][v] - seed.sum[v]);
+        problem.source_b[v] = static_cast<double>(area[v]);
+        total += std::abs(problem.source_a[v]) + lambda_max_abs * area[v];
+      }
+      // "Infinite" = more than every finite capacity together: no minimum cut pays it.
+      for (int v = 0; v < num_nodes; ++v)
+        if (is_background[bi][v]) problem.sink_a[v] = total;
+      for (int v : seed.nodes) {
+        problem.source_a[v] = total;
+        problem.source_b[v] = 0;
+      }
+      HS_ASSIGN_OR_RETURN(std::vector<ParametricCut> cuts,
+                          ParametricMinCuts(problem, lambdas));
+      ++t.problems;
+      t.max_flow_ms += MsSince(t0);
+
+      t0 = Clock::now();
+      const std::vector<uint8_t>* previous = nullptr;
+      for (const ParametricCut& cut : cuts) {
+        if (previous && *previous == cut.source_side) continue;
+        previous = &cut.source_side;
+        ++t.cuts;
+        // The connected part of the figure that holds the seed.
+        std::fill(component.begin(), component.end(), 0);
+        stack.assign(seed.nodes.begin(), seed.nodes.end());
+        for (int v : seed.nodes) component[v] = 1;
+        while (!stack.empty()) {
+          const int v = stack.back();
+          stack.pop_back();
+          for (int i = adjacency_start[v]; i < adjacency_start[v + 1]; ++i) {
+            const int u = adjacency[i];
+            if (cut.source_side[u] && !component[u]) component[u] = 1, stack.push_back(u);
+          }
+        }
+        CpmcSegment s;
+        uint64_t h = 1469598103934665603ull;
+        for (int v = 0; v < num_nodes; ++v)
+          if (component[v]) {
+            s.nodes.push_back(v);
+            s.area += area[v];
+            h = (h ^ static_cast<uint64_t>(v)) * 1099511628211ull;
+          }
+        if (s.area < options.min_area || s.area > max_area) continue;
+        std::vector<int>& bucket = seen[h];
+        bool duplicate = false;
+        for (int other : bucket) duplicate = duplicate || segments[other].nodes == s.nodes;
+        if (duplicate) continue;
+        s.seed = si;
+        s.border = options.borders[bi];
+        s.uniform = uniform;
+        s.lambda = cut.lambda;
+        s.energy = cut.value;
+        for (const SuperpixelEdge& e : edges)
+          if (component[e.a] != component[e.b]) s.cut += e.weight;
+        bucket.push_back(static_cast<int>(segments.size()));
+        segments.push_back(std::move(s));
+      }
+      t.collect_ms += MsSince(t0);
+    }
+  }
+  return segments;
+}
+
+}  // namespace hs
