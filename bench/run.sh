@@ -58,5 +58,12 @@ timed "hs-extract gt-cuboids" "$frames" 0 \
   "$bin/hs-extract" gt-cuboids --experiment "$exp" --cache "$cache" --threads 1 -q
 timed "hs-extract boundaries (built-in weights)" "$frames" 0 \
   "$bin/hs-extract" boundaries --experiment "$exp" --cache "$cache" --threads 1 -q
+timed "hs-extract proposals (CPMC-RGBD + cuboids)" "$frames" 0 \
+  "$bin/hs-extract" proposals --experiment "$exp" --cache "$cache" --threads 1
+grep -o 'proposals: per frame.*' "$tmp/stderr" | sed 's/^/  /'
+timed "hs-train-ranker (per training frame)" "$frames" 0 \
+  "$bin/hs-train-ranker" --experiment "$exp" --cache "$cache" -q
+timed "hs-extract candidates (score, NMS, top 50)" "$frames" 0 \
+  "$bin/hs-extract" candidates --experiment "$exp" --cache "$cache" --threads 1 -q
 timed "hs-extract layout (second run: cache hit)" "$frames" 0 \
   "$bin/hs-extract" layout --experiment "$exp" --cache "$cache" --threads 1 -q

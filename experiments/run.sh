@@ -28,6 +28,14 @@ if grep -q '^boundaries' "$exp"; then
   echo "== hs-extract boundaries =="
   "$bin/hs-extract" boundaries --experiment "$exp" --cache "$cache"
 fi
+if grep -q '^proposals' "$exp"; then
+  echo "== hs-extract proposals =="
+  "$bin/hs-extract" proposals --experiment "$exp" --cache "$cache"
+  echo "== hs-train-ranker =="
+  "$bin/hs-train-ranker" --experiment "$exp" --cache "$cache" | tee "$out/ranker.txt"
+  echo "== hs-extract candidates =="
+  "$bin/hs-extract" candidates --experiment "$exp" --cache "$cache"
+fi
 echo "== hs-eval layout =="
 "$bin/hs-eval" layout --experiment "$exp" --cache "$cache" --json | tee "$out/layout.json"
 if grep -q 'synth_truth' "$exp"; then
@@ -37,6 +45,13 @@ fi
 if grep -q '^boundaries' "$exp"; then
   echo "== hs-eval boundaries =="
   "$bin/hs-eval" boundaries --experiment "$exp" --cache "$cache" --json | tee "$out/boundaries.json"
+fi
+if grep -q '^proposals' "$exp"; then
+  echo "== hs-eval proposals =="
+  "$bin/hs-eval" proposals --experiment "$exp" --cache "$cache" --json | tee "$out/proposals.json"
+  echo "== hs-eval recall =="
+  "$bin/hs-eval" recall --experiment "$exp" --cache "$cache" --json --svg "$out/recall.svg" \
+    | tee "$out/recall.json"
 fi
 echo "== hs-show =="
 for f in ${SHOW:-000001 000002 000003}; do

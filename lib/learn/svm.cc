@@ -1,6 +1,7 @@
 #include "lib/learn/svm.h"
 
 #include <algorithm>
+#include <unordered_map>
 #include <chrono>
 #include <climits>
 #include <cmath>
@@ -201,6 +202,30 @@ std::vector<int> AssignFolds(std::span<const double> targets, SvmType type, int 
   std::vector<int> fold_of_row(n);
   for (int k = 0; k < n; ++k) fold_of_row[order[k]] = k % folds;
   return fold_of_row;
+}
+
+// Fold of each row when rows come in groups: the distinct group ids, sorted then shuffled with
+// the seed, dealt round-robin; every row takes its group's fold.
+std::vector<int> AssignGroupFolds(std::span<const int> groups, int folds, uint64_t seed) {
+  std::vector<int> ids(groups.begin(), groups.end());
+  std::sort(ids.begin(), ids.end());
+  ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+  Rng rng(seed);
+  for (int i = static_cast<int>(ids.size()) - 1; i > 0; --i) {
+    const int j = static_cast<int>(rng.UniformInt(static_cast<uint64_t>(i) + 1));
+    std::swap(ids[i], ids[j]);
+  }
+  std::unordered_map<int, int> fold_of_group;
+  for (size_t k = 0; k < ids.size(); ++k) fold_of_group[ids[k]] = static_cast<int>(k % folds);
+  std::vector<int> fold_of_row(groups.size());
+  for (size_t i = 0; i < groups.size(); ++i) fold_of_row[i] = fold_of_group[groups[i]];
+  return fold_of_row;
+}
+
+int CountDistinct(std::span<const int> groups) {
+  std::vector<int> ids(groups.begin(), groups.end());
+  std::sort(ids.begin(), ids.end());
+  return static_cast<int>(std::unique(ids.begin(), ids.end()) - ids.begin());
 }
 
 Status CheckFinite(std::string_view field, std::span<const double> values) {
@@ -545,15 +570,26 @@ StatusOr<std::vector<double>> PredictSvmBatch(const holiscene::SvmModel& model,
 
 StatusOr<SvmCrossValidation> CrossValidateSvm(std::span<const double> features, int num_features,
                                               std::span<const double> targets,
-                                              const SvmOptions& options, int folds) {
+                                              const SvmOptions& options, int folds,
+                                              std::span<const int> groups) {
   HS_RETURN_IF_ERROR(options.Check());
   if (folds < 2) return Status::InvalidArgument("folds: " + std::to_string(folds) + ", want >= 2");
   HS_ASSIGN_OR_RETURN(const int n, CheckData(features, num_features, targets, options.type));
   const size_t d = static_cast<size_t>(num_features);
+  if (!groups.empty() && static_cast<int>(groups.size()) != n)
+    return Status::InvalidArgument("groups: " + std::to_string(groups.size()) + " ids for " +
+                                   std::to_string(n) + " rows");
 
   SvmCrossValidation cv;
-  cv.folds = std::min(folds, n);
-  cv.fold_of_row = AssignFolds(targets, options.type, cv.folds, options.seed);
+  if (groups.empty()) {
+    cv.folds = std::min(folds, n);
+    cv.fold_of_row = AssignFolds(targets, options.type, cv.folds, options.seed);
+  } else {
+    cv.folds = std::min(folds, CountDistinct(groups));
+    if (cv.folds < 2)
+      return Status::InvalidArgument("groups: a single group cannot be cross-validated");
+    cv.fold_of_row = AssignGroupFolds(groups, cv.folds, options.seed);
+  }
   cv.predictions.assign(n, 0.0);
   std::vector<double> train_features, train_targets;
   for (int fold = 0; fold < cv.folds; ++fold) {
@@ -595,7 +631,8 @@ StatusOr<SvmGridSearchResult> GridSearchSvm(std::span<const double> features, in
                                             std::span<const double> targets,
                                             const SvmOptions& options,
                                             std::span<const double> c_values,
-                                            std::span<const double> gamma_values, int folds) {
+                                            std::span<const double> gamma_values, int folds,
+                                            std::span<const int> groups) {
   if (c_values.empty()) return Status::InvalidArgument("c_values: empty, want at least one C");
   if (gamma_values.empty())
     return Status::InvalidArgument("gamma_values: empty, want at least one gamma");
@@ -620,7 +657,7 @@ StatusOr<SvmGridSearchResult> GridSearchSvm(std::span<const double> features, in
       o.c = c;
       o.gamma = gamma;
       HS_ASSIGN_OR_RETURN(const SvmCrossValidation cv,
-                          CrossValidateSvm(features, num_features, targets, o, folds));
+                          CrossValidateSvm(features, num_features, targets, o, folds, groups));
       SvmGridCell cell;
       cell.c = c;
       cell.gamma = gamma;

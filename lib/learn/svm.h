@@ -131,9 +131,14 @@ struct SvmCrossValidation {
 // shuffled rows are dealt class by class, so every fold gets its share of each class. Each fold's
 // model is trained (and standardised) on the other folds only. Errors as TrainSvm's, plus
 // InvalidArgument for folds < 2; a fold that cannot be trained says which fold.
+// `groups`, when not empty, holds one group id per row: whole groups are dealt to folds (the
+// distinct ids shuffled with options.seed), so rows that are alike because they share a group
+// (the proposals of one frame) are never on both sides of a fold; k = min(folds, groups), and
+// the C-SVC class balancing is not applied. InvalidArgument when its size is not the rows'.
 StatusOr<SvmCrossValidation> CrossValidateSvm(std::span<const double> features, int num_features,
                                               std::span<const double> targets,
-                                              const SvmOptions& options, int folds);
+                                              const SvmOptions& options, int folds,
+                                              std::span<const int> groups = {});
 
 struct SvmGridCell {
   double c = 0.0;
@@ -151,7 +156,8 @@ struct SvmGridSearchResult {
   const SvmGridCell& best() const { return cells[best_index]; }
 };
 
-// Cross-validates every (C, gamma) of the grid on the same folds (options.seed) and picks the
+// Cross-validates every (C, gamma) of the grid on the same folds (options.seed, and `groups` as
+// CrossValidateSvm's) and picks the
 // best: epsilon-SVR by highest correlation, ties to the lower mean squared error; C-SVC by
 // highest accuracy; remaining ties to the first cell tried. options.c and options.gamma are
 // replaced by the grid's values. InvalidArgument naming c_values / gamma_values when one is empty
@@ -160,6 +166,7 @@ StatusOr<SvmGridSearchResult> GridSearchSvm(std::span<const double> features, in
                                             std::span<const double> targets,
                                             const SvmOptions& options,
                                             std::span<const double> c_values,
-                                            std::span<const double> gamma_values, int folds);
+                                            std::span<const double> gamma_values, int folds,
+                                            std::span<const int> groups = {});
 
 }  // namespace hs

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <map>
 #include <cmath>
+#include <filesystem>
 #include <mutex>
 #include <sstream>
 
@@ -19,6 +20,7 @@
 #include "lib/pipeline/boundary_stage.h"
 #include "lib/pipeline/box_completion.h"
 #include "lib/pipeline/dataset_stage.h"
+#include "lib/pipeline/experiment.h"
 #include "lib/pipeline/frame_data.h"
 #include "lib/pipeline/gt_cuboids_stage.h"
 #include "lib/pipeline/layout_stage.h"
@@ -48,8 +50,31 @@ StatusOr<StageDefinition> ProposalsDefinition(const StageContext& context) {
 StageKey SeedKey(uint64_t seed) {
   return StageKey{"seed", HashBytes128(fmt::format("{}", seed))};
 }
+StatusOr<StageDefinition> RankerDefinition(const StageContext& context);
+
+// The ranker stage of the experiment ranker.model_from names.
+StatusOr<StageKey> RankerFromKey(const StageContext& context) {
+  const std::string path = ResolveExperimentPath(context, context.experiment->ranker().model_from());
+  HS_ASSIGN_OR_RETURN(const holiscene::ExperimentConfig other, LoadExperiment(path));
+  if (!other.ranker().model_from().empty())
+    return Status::InvalidArgument(fmt::format(
+        "ranker.model_from: {} takes its ranker from another experiment too; name the one that "
+        "learns it", path));
+  StageContext from = context;
+  from.experiment = &other;
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  from.experiment_dir = dir.empty() ? "." : dir;
+  HS_ASSIGN_OR_RETURN(StageDefinition def, RankerDefinition(from));
+  return KeyOf(def);
+}
+
 StatusOr<StageDefinition> RankerDefinition(const StageContext& context) {
   HS_ASSIGN_OR_RETURN(StageDefinition proposals, ProposalsDefinition(context));
+  if (!context.experiment->ranker().model_from().empty()) {
+    HS_ASSIGN_OR_RETURN(StageKey from, RankerFromKey(context));
+    return StageDefinition{"ranker", kProposalCodeVersion, &context.experiment->ranker(),
+                           {KeyOf(proposals), from}};
+  }
   HS_ASSIGN_OR_RETURN(StageKey truth, GtCuboidsStageKey(context));
   return StageDefinition{"ranker", kProposalCodeVersion, &context.experiment->ranker(),
                          {KeyOf(proposals), truth, SeedKey(context.experiment->seed())}};
@@ -70,7 +95,7 @@ StatusOr<std::vector<CpmcBorder>> ParseBorders(const std::string& list) {
     name.erase(name.find_last_not_of(' ') + 1);
     if (name.empty()) continue;
     auto b = ParseCpmcBorder(name);
-    if (!b.ok()) return b.status().WithContext("proposals");
+    if (!b.ok()) return Status::InvalidArgument("proposals." + b.status().message());
     borders.push_back(*b);
   }
   if (borders.empty()) return Status::InvalidArgument("proposals.borders: no background variant");
@@ -138,7 +163,16 @@ StatusOr<FrameScene> PrepareScene(const holiscene::Frame& frame,
   cv::resize(rgb(cv::Rect(0, 0, w * factor, h * factor)), s.rgb, cv::Size(w, h), 0, 0,
              cv::INTER_AREA);
   s.filled = ShrinkDepth(filled, factor);
-  const cv::Mat measured = raw ? ShrinkDepth(*raw, factor) : s.filled;
+  // The points are the measured depth at the centre pixel of each block, not a block mean: a
+  // mean across a depth edge is a point in mid-air that no surface has, and a few of them at a
+  // segment's outline stretch its box far along the view ray.
+  const DepthImage& source = raw ? *raw : filled;
+  cv::Mat measured(h, w, CV_32FC1);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const float z = source.At(x * factor + factor / 2, y * factor + factor / 2);
+      measured.at<float>(y, x) = IsValidDepth(z) ? z : 0.0f;
+    }
   s.measured.width = w;
   s.measured.height = h;
   s.measured.depth.assign(measured.ptr<float>(), measured.ptr<float>() + w * h);
@@ -254,32 +288,29 @@ StatusOr<holiscene::FrameProposals> ComputeFrameProposals(
   std::vector<Segment> segments;
   // Segments kept so far by area, for the near-duplicate test (which needs similar areas).
   std::multimap<int64_t, int> by_area;
-  std::vector<uint8_t> buffer(static_cast<size_t>(w) * h);
+  // A segment is a union of nodes, so its pixel IoU with another is the area-weighted overlap
+  // of their node lists: no masks are needed until a segment is kept.
+  auto node_iou = [&](const CpmcSegment& a, const CpmcSegment& b) {
+    int64_t common = 0;
+    size_t i = 0, j = 0;
+    while (i < a.nodes.size() && j < b.nodes.size()) {
+      if (a.nodes[i] < b.nodes[j]) ++i;
+      else if (b.nodes[j] < a.nodes[i]) ++j;
+      else common += static_cast<int64_t>(pixels_of[a.nodes[i]].size()), ++i, ++j;
+    }
+    return static_cast<double>(common) / static_cast<double>(a.area + b.area - common);
+  };
   for (const CpmcSegment& c : cpmc) {
-    Segment s;
-    std::fill(buffer.begin(), buffer.end(), 0);
-    uint8_t* m = buffer.data();
-    s.x0 = w, s.y0 = h, s.x1 = 0, s.y1 = 0;
-    for (int v : c.nodes)
-      for (int p : pixels_of[v]) {
-        m[p] = 1;
-        const int x = p % w, y = p / w;
-        s.x0 = std::min(s.x0, x), s.y0 = std::min(s.y0, y);
-        s.x1 = std::max(s.x1, x + 1), s.y1 = std::max(s.y1, y + 1);
-      }
-    s.rle = EncodeMask(m, w, h);
-    s.cpmc = &c;
-    s.problem = c.seed * 8 + static_cast<int>(c.border);
     // IoU >= t needs t <= area ratio <= 1 / t.
     const double t_dup = config.duplicate_overlap();
     bool duplicate = false;
     for (auto it = by_area.lower_bound(static_cast<int64_t>(std::floor(t_dup * c.area)));
-         it != by_area.end() && it->first <= c.area / t_dup && !duplicate; ++it) {
-      const Segment& o = segments[it->second];
-      if (o.x1 <= s.x0 || s.x1 <= o.x0 || o.y1 <= s.y0 || s.y1 <= o.y0) continue;
-      duplicate = MaskIoU(o.rle, s.rle) >= t_dup;
-    }
+         it != by_area.end() && it->first <= c.area / t_dup && !duplicate; ++it)
+      duplicate = node_iou(*segments[it->second].cpmc, c) >= t_dup;
     if (duplicate) continue;
+    Segment s;
+    s.cpmc = &c;
+    s.problem = c.seed * 16 + static_cast<int>(c.border) * 2 + (c.uniform ? 1 : 0);
     by_area.emplace(c.area, static_cast<int>(segments.size()));
     segments.push_back(std::move(s));
   }
@@ -324,9 +355,17 @@ StatusOr<holiscene::FrameProposals> ComputeFrameProposals(
   for (int index : chosen) {
     Segment& s = segments[index];
     t0 = Clock::now();
-    s.mask.create(h, w, CV_8UC1);
-    DecodeMask(s.rle, s.mask.ptr<uint8_t>());
-    const uint8_t* m = s.mask.ptr<uint8_t>();
+    s.mask = cv::Mat(h, w, CV_8UC1, cv::Scalar(0));
+    uint8_t* m = s.mask.ptr<uint8_t>();
+    s.x0 = w, s.y0 = h, s.x1 = 0, s.y1 = 0;
+    for (int v : s.cpmc->nodes)
+      for (int p : pixels_of[v]) {
+        m[p] = 1;
+        const int x = p % w, y = p / w;
+        s.x0 = std::min(s.x0, x), s.y0 = std::min(s.y0, y);
+        s.x1 = std::max(s.x1, x + 1), s.y1 = std::max(s.y1, y + 1);
+      }
+    s.rle = EncodeMask(m, w, h);
     std::vector<int> with_points;
     for (int y = s.y0; y < s.y1; ++y)
       for (int x = s.x0; x < s.x1; ++x)
@@ -375,6 +414,7 @@ StatusOr<holiscene::FrameProposals> ComputeFrameProposals(
     p->set_seed(s.cpmc->seed);
     p->set_border(CpmcBorderName(s.cpmc->border));
     p->set_lambda(s.cpmc->lambda);
+    p->set_uniform(s.cpmc->uniform);
     p->set_area(static_cast<int32_t>(s.cpmc->area));
     s.mask.release();
     t.features_ms += MsSince(t0);
@@ -460,6 +500,7 @@ namespace {
 struct RankerRows {
   std::vector<double> features;  // row-major
   std::vector<double> targets;
+  std::vector<int> frame;        // index of the row's frame (the cross-validation's groups)
   int num_features = 0;
   int frames = 0;
 };
@@ -491,6 +532,7 @@ StatusOr<RankerRows> CollectRankerRows(ArtifactStore& store, const StageKey& pro
       }
       rows.features.insert(rows.features.end(), p.features().begin(), p.features().end());
       rows.targets.push_back(best);
+      rows.frame.push_back(rows.frames - 1);
     }
   }
   return rows;
@@ -508,10 +550,12 @@ std::vector<size_t> EvenSubset(size_t n, size_t k) {
 }
 
 void TakeRows(const RankerRows& rows, const std::vector<size_t>& subset, std::vector<double>* x,
-              std::vector<double>* y) {
+              std::vector<double>* y, std::vector<int>* groups = nullptr) {
   x->clear();
   y->clear();
+  if (groups) groups->clear();
   for (size_t r : subset) {
+    if (groups) groups->push_back(rows.frame[r]);
     x->insert(x->end(), rows.features.begin() + r * rows.num_features,
               rows.features.begin() + (r + 1) * rows.num_features);
     y->push_back(rows.targets[r]);
@@ -534,6 +578,13 @@ StatusOr<StageRunSummary> RunRankerStage(const StageContext& context) {
     hit.cache_hit = true;
     return hit;
   }
+  if (!config.model_from().empty()) {
+    // inputs[1] is the other experiment's ranker: its model, as it is.
+    holiscene::RankerModel model;
+    HS_RETURN_IF_ERROR(store.Get(truth.ItemKey("@model"), &model));
+    spdlog::info("ranker: the model of {} (from {})", truth.ToString(), config.model_from());
+    return RunPerFrameStage(store, def, {}, nullptr, context.runner, {{"@model", &model}});
+  }
   HS_ASSIGN_OR_RETURN(StageKey dataset,
                       DatasetStageKey(*context.experiment, context.experiment_dir));
   holiscene::Split split;
@@ -550,8 +601,8 @@ StatusOr<StageRunSummary> RunRankerStage(const StageContext& context) {
 
   std::vector<double> c_values(config.c_values().begin(), config.c_values().end());
   std::vector<double> gamma_values(config.gamma_values().begin(), config.gamma_values().end());
-  if (c_values.empty()) c_values = {1, 4, 16};
-  if (gamma_values.empty()) gamma_values = {0.01, 0.03, 0.1};
+  if (c_values.empty()) c_values = {0.5, 2, 8};
+  if (gamma_values.empty()) gamma_values = {0.03, 0.1, 0.3};
   SvmOptions options;
   options.type = SvmType::kEpsilonSvr;
   options.epsilon = config.epsilon();
@@ -562,14 +613,15 @@ StatusOr<StageRunSummary> RunRankerStage(const StageContext& context) {
   std::vector<size_t> cv_rows;
   for (size_t i : EvenSubset(train_rows.size(), config.cv_samples())) cv_rows.push_back(train_rows[i]);
   std::vector<double> x, y;
-  TakeRows(rows, cv_rows, &x, &y);
+  std::vector<int> groups;
+  TakeRows(rows, cv_rows, &x, &y, &groups);
   spdlog::info("ranker: {} proposals in {} training frames; cross-validating {} x {} cells on {} "
-               "rows, {} folds",
+               "rows, {} folds by frame",
                n, rows.frames, c_values.size(), gamma_values.size(), cv_rows.size(),
                config.cv_folds());
   HS_ASSIGN_OR_RETURN(SvmGridSearchResult grid,
                       GridSearchSvm(x, rows.num_features, y, options, c_values, gamma_values,
-                                    config.cv_folds()));
+                                    config.cv_folds(), groups));
   const SvmGridCell& best = grid.best();
   options.c = best.c;
   options.gamma = best.gamma;

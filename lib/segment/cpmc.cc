@@ -239,8 +239,8 @@ const char* CpmcBorderName(CpmcBorder border) {
 }
 
 std::vector<double> CpmcOptions::DefaultCpmcLambdas() {
-  std::vector<double> l(20);
-  for (int i = 0; i < 20; ++i) l[i] = -2.0 + 8.0 * (i / 19.0) * (i / 19.0);
+  std::vector<double> l(14);
+  for (int i = 0; i < 14; ++i) l[i] = -3.0 + 8.0 * (i / 13.0) * (i / 13.0);
   return l;
 }
 

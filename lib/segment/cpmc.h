@@ -57,14 +57,13 @@ const char* CpmcBorderName(CpmcBorder border);
 
 struct CpmcOptions {
   // Foreground seeds on a grid x grid lattice, the seed (i, j) centred at ((i + 1) / (grid + 1)
-  // of the width, (j + 1) / (grid + 1) of the height). Count, >= 1. Default 5 (CPMC's 5x5).
-  int grid = 5;
+  // of the width, (j + 1) / (grid + 1) of the height). Count, >= 1. Default 7 (CPMC's is 5x5).
+  int grid = 7;
   // Side of each seed square. Pixels, >= 1. Default 3.
   int seed_size = 3;
   // Background-seed variants; each seed is solved once per variant. Non-empty. Default all,
-  // no_bottom, no_left, no_right.
-  std::vector<CpmcBorder> borders = {CpmcBorder::kAll, CpmcBorder::kNoBottom,
-                                     CpmcBorder::kNoLeft, CpmcBorder::kNoRight};
+  // no_bottom.
+  std::vector<CpmcBorder> borders = {CpmcBorder::kAll, CpmcBorder::kNoBottom};
   // Width of the frame-border band that is background seed. Pixels, >= 1. Default 2.
   int border_width = 2;
   // Colour weight alpha of the unary's distance (1 - alpha weighs depth). In [0, 1]. Default 0.5.
@@ -79,10 +78,10 @@ struct CpmcOptions {
   int kmeans_max_points = 2000;
   // sigma^2 of g(u, v). Unitless (gPb is a probability), > 0. Default 0.1.
   double sigma_sq = 0.1;
-  // Scale of the pairwise term against the unary (nats per pixel of cut). >= 0. Default 2.
-  double pairwise_weight = 2.0;
+  // Scale of the pairwise term against the unary (nats per pixel of cut). >= 0. Default 20.
+  double pairwise_weight = 20.0;
   // The lambda schedule of the colour-depth unary, strictly increasing (nats per pixel).
-  // Default 20 values from -2 to 6: lambda_i = -2 + 8 * (i / 19)^2, denser where segments are
+  // Default 14 values from -3 to 5: lambda_i = -3 + 8 * (i / 13)^2, denser where segments are
   // small. Empty = no colour-depth problems.
   std::vector<double> lambdas = DefaultCpmcLambdas();
   // The lambda schedule of CPMC's uniform unary (f = 0: only the seeds, lambda and the

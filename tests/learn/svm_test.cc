@@ -330,6 +330,42 @@ TEST(SvmTest, CrossValidationIsDeterministicFromTheSeed) {
               1e-12);
 }
 
+TEST(SvmTest, CrossValidationKeepsGroupsTogether) {
+  const Data data = SmoothRegression(120, 0.05, 23);
+  SvmOptions options = RegressionOptions();
+  options.seed = 5;
+  std::vector<int> groups(120);
+  for (int i = 0; i < 120; ++i) groups[i] = (i * 7) % 10;  // 10 groups of 12 rows, interleaved
+  auto cv = CrossValidateSvm(data.x, 2, data.y, options, 3, groups);
+  ASSERT_TRUE(cv.ok()) << cv.status().ToString();
+  EXPECT_EQ(cv->folds, 3);
+  std::vector<int> fold_of_group(10, -1);
+  std::vector<int> groups_per_fold(3, 0);
+  for (int i = 0; i < 120; ++i) {
+    if (fold_of_group[groups[i]] < 0) {
+      fold_of_group[groups[i]] = cv->fold_of_row[i];
+      ++groups_per_fold[cv->fold_of_row[i]];
+    }
+    EXPECT_EQ(cv->fold_of_row[i], fold_of_group[groups[i]]) << "row " << i;
+  }
+  // 10 groups dealt round-robin to 3 folds: 4, 3 and 3.
+  std::sort(groups_per_fold.begin(), groups_per_fold.end());
+  EXPECT_EQ(groups_per_fold, (std::vector<int>{3, 3, 4}));
+  // Fewer groups than folds: one fold per group; one group or a wrong size is an error.
+  std::vector<int> two(120);
+  for (int i = 0; i < 120; ++i) two[i] = i % 2;
+  auto cv2 = CrossValidateSvm(data.x, 2, data.y, options, 3, two);
+  ASSERT_TRUE(cv2.ok());
+  EXPECT_EQ(cv2->folds, 2);
+  const std::vector<int> one(120, 4);
+  EXPECT_EQ(CrossValidateSvm(data.x, 2, data.y, options, 3, one).status().code(),
+            StatusCode::kInvalidArgument);
+  const std::vector<int> short_groups(7, 0);
+  const Status bad = CrossValidateSvm(data.x, 2, data.y, options, 3, short_groups).status();
+  EXPECT_EQ(bad.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.message().find("groups"), std::string::npos) << bad.message();
+}
+
 TEST(SvmTest, CrossValidationStratifiesClassesAndFallsBackToLeaveOneOut) {
   const Data blobs = ThreeBlobs(20, 20);
   auto cv = CrossValidateSvm(blobs.x, 2, blobs.y, ClassificationOptions(), 4);

@@ -1,5 +1,6 @@
 add_executable(pipeline_test hs_cache_test.cc experiment_test.cc dataset_stage_test.cc
-               stages_test.cc synth_pipeline_test.cc boundary_stage_test.cc)
+               stages_test.cc synth_pipeline_test.cc boundary_stage_test.cc
+               proposal_stage_test.cc)
 target_link_libraries(pipeline_test PRIVATE hs_pipeline hs_test_util GTest::gtest_main)
 target_compile_definitions(pipeline_test PRIVATE
   HS_CACHE_BIN="$<TARGET_FILE:hs-cache>"

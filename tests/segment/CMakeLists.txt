@@ -1,5 +1,5 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
-add_executable(segment_test max_flow_test.cc nms_test.cc superpixels_test.cc)
+add_executable(segment_test max_flow_test.cc nms_test.cc superpixels_test.cc cpmc_test.cc)
 target_link_libraries(segment_test PRIVATE hs_segment GTest::gtest_main)
 gtest_discover_tests(segment_test)
