@@ -32,9 +32,17 @@ if grep -q '^proposals' "$exp"; then
   echo "== hs-extract proposals =="
   "$bin/hs-extract" proposals --experiment "$exp" --cache "$cache"
   echo "== hs-train-ranker =="
-  "$bin/hs-train-ranker" --experiment "$exp" --cache "$cache" | tee "$out/ranker.txt"
-  echo "== hs-extract candidates =="
-  "$bin/hs-extract" candidates --experiment "$exp" --cache "$cache"
+  # A ranker taken from another experiment (ranker.model_from) needs that one run first; without
+  # it the candidates and the recall are skipped, the rest still runs.
+  ranked=1
+  "$bin/hs-train-ranker" --experiment "$exp" --cache "$cache" > "$out/ranker.txt" || ranked=0
+  cat "$out/ranker.txt"
+  if [ "$ranked" = 1 ]; then
+    echo "== hs-extract candidates =="
+    "$bin/hs-extract" candidates --experiment "$exp" --cache "$cache"
+  else
+    echo "(no ranker: candidates and recall skipped)"
+  fi
 fi
 echo "== hs-eval layout =="
 "$bin/hs-eval" layout --experiment "$exp" --cache "$cache" --json | tee "$out/layout.json"
@@ -49,9 +57,11 @@ fi
 if grep -q '^proposals' "$exp"; then
   echo "== hs-eval proposals =="
   "$bin/hs-eval" proposals --experiment "$exp" --cache "$cache" --json | tee "$out/proposals.json"
-  echo "== hs-eval recall =="
-  "$bin/hs-eval" recall --experiment "$exp" --cache "$cache" --json --svg "$out/recall.svg" \
-    | tee "$out/recall.json"
+  if [ "$ranked" = 1 ]; then
+    echo "== hs-eval recall =="
+    "$bin/hs-eval" recall --experiment "$exp" --cache "$cache" --json --svg "$out/recall.svg" \
+      | tee "$out/recall.json"
+  fi
 fi
 echo "== hs-show =="
 for f in ${SHOW:-000001 000002 000003}; do

@@ -10,34 +10,6 @@
 #include "lib/geometry/iou3d.h"
 
 namespace hs {
-namespace {
-
-// The axis-aligned room box around a cuboid, to skip pairs that cannot overlap.
-struct RoomBox {
-  std::array<double, 3> lo, hi;
-};
-
-RoomBox BoundingRoomBox(const Cuboid& cuboid) {
-  RoomBox box;
-  box.lo.fill(std::numeric_limits<double>::infinity());
-  box.hi.fill(-std::numeric_limits<double>::infinity());
-  for (const Eigen::Vector3d& corner : cuboid.Corners()) {
-    for (int axis = 0; axis < 3; ++axis) {
-      box.lo[axis] = std::min(box.lo[axis], corner[axis]);
-      box.hi[axis] = std::max(box.hi[axis], corner[axis]);
-    }
-  }
-  return box;
-}
-
-bool Disjoint(const RoomBox& a, const RoomBox& b) {
-  for (int axis = 0; axis < 3; ++axis) {
-    if (a.hi[axis] < b.lo[axis] || b.hi[axis] < a.lo[axis]) return true;
-  }
-  return false;
-}
-
-}  // namespace
 
 Status RecallOptions::Check() const {
   if (!(iou_threshold >= 0.0 && iou_threshold <= 1.0)) {

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <tuple>
 
 namespace hs {
@@ -144,6 +145,23 @@ double IoUTopView(const Cuboid& a, const Cuboid& b) {
   const double union_area = a.FootprintArea() + b.FootprintArea() - intersection;
   if (!(union_area > 0.0)) return 0.0;
   return std::clamp(intersection / union_area, 0.0, 1.0);
+}
+
+RoomBox BoundingRoomBox(const Cuboid& cuboid) {
+  RoomBox box;
+  box.lo.setConstant(std::numeric_limits<double>::infinity());
+  box.hi.setConstant(-std::numeric_limits<double>::infinity());
+  for (const Eigen::Vector3d& corner : cuboid.Corners()) {
+    box.lo = box.lo.cwiseMin(corner);
+    box.hi = box.hi.cwiseMax(corner);
+  }
+  return box;
+}
+
+bool Disjoint(const RoomBox& a, const RoomBox& b) {
+  for (int axis = 0; axis < 3; ++axis)
+    if (a.hi[axis] < b.lo[axis] || b.hi[axis] < a.lo[axis]) return true;
+  return false;
 }
 
 }  // namespace hs

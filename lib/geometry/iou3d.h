@@ -36,6 +36,15 @@ double FootprintIntersectionArea(const Cuboid& a, const Cuboid& b);
 // Volume of the intersection of the two boxes (cubic metres).
 double IntersectionVolume(const Cuboid& a, const Cuboid& b);
 
+// The axis-aligned room box around a cuboid, [lo, hi] per axis: a cheap test that skips pairs
+// which cannot overlap before IoU3d.
+struct RoomBox {
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
+};
+RoomBox BoundingRoomBox(const Cuboid& cuboid);
+// True when the boxes are certainly disjoint (touching boxes are not).
+bool Disjoint(const RoomBox& a, const RoomBox& b);
+
 // Volume IoU in [0, 1]; symmetric in its arguments.
 double IoU3d(const Cuboid& a, const Cuboid& b);
 

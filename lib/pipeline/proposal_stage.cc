@@ -43,7 +43,7 @@ StatusOr<StageDefinition> ProposalsDefinition(const StageContext& context) {
                       DatasetStageKey(*context.experiment, context.experiment_dir));
   HS_ASSIGN_OR_RETURN(StageKey layout, LayoutStageKey(context));
   HS_ASSIGN_OR_RETURN(StageKey boundaries, BoundariesStageKey(context));
-  return StageDefinition{"proposals", kProposalCodeVersion, &context.experiment->proposals(),
+  return StageDefinition{"proposals", kProposalsCodeVersion, &context.experiment->proposals(),
                          {dataset, layout, boundaries}};
 }
 // The experiment's root seed, as an input: the ranker's folds are drawn from it.
@@ -72,17 +72,17 @@ StatusOr<StageDefinition> RankerDefinition(const StageContext& context) {
   HS_ASSIGN_OR_RETURN(StageDefinition proposals, ProposalsDefinition(context));
   if (!context.experiment->ranker().model_from().empty()) {
     HS_ASSIGN_OR_RETURN(StageKey from, RankerFromKey(context));
-    return StageDefinition{"ranker", kProposalCodeVersion, &context.experiment->ranker(),
+    return StageDefinition{"ranker", kRankerCodeVersion, &context.experiment->ranker(),
                            {KeyOf(proposals), from}};
   }
   HS_ASSIGN_OR_RETURN(StageKey truth, GtCuboidsStageKey(context));
-  return StageDefinition{"ranker", kProposalCodeVersion, &context.experiment->ranker(),
+  return StageDefinition{"ranker", kRankerCodeVersion, &context.experiment->ranker(),
                          {KeyOf(proposals), truth, SeedKey(context.experiment->seed())}};
 }
 StatusOr<StageDefinition> CandidatesDefinition(const StageContext& context) {
   HS_ASSIGN_OR_RETURN(StageDefinition proposals, ProposalsDefinition(context));
   HS_ASSIGN_OR_RETURN(StageDefinition ranker, RankerDefinition(context));
-  return StageDefinition{"candidates", kProposalCodeVersion, &context.experiment->candidates(),
+  return StageDefinition{"candidates", kCandidatesCodeVersion, &context.experiment->candidates(),
                          {KeyOf(proposals), KeyOf(ranker)}};
 }
 
@@ -571,6 +571,10 @@ StatusOr<StageRunSummary> RunRankerStage(const StageContext& context) {
   const StageKey& proposals = def.inputs[0];
   const StageKey& truth = def.inputs[1];
   HS_RETURN_IF_ERROR(RequireComplete(store, proposals));
+  if (!config.model_from().empty() && !RequireComplete(store, truth).ok())
+    return Status::FailedPrecondition(fmt::format(
+        "ranker.model_from: the ranker of {} ({}) is not in the store: run hs-train-ranker on "
+        "that experiment first", config.model_from(), truth.ToString()));
   HS_RETURN_IF_ERROR(RequireComplete(store, truth));
   if (auto m = ReadManifest(store, KeyOf(def)); m.ok() && m->complete()) {
     StageRunSummary hit;

@@ -22,7 +22,10 @@
 
 namespace hs {
 
-inline constexpr int kProposalCodeVersion = 1;
+// Code versions, one per stage: bump a stage's when its algorithm changes.
+inline constexpr int kProposalsCodeVersion = 1;
+inline constexpr int kRankerCodeVersion = 2;  // 2: folds by whole frames, the C and gamma grid
+inline constexpr int kCandidatesCodeVersion = 1;
 
 StatusOr<StageKey> ProposalsStageKey(const StageContext& context);
 StatusOr<StageKey> RankerStageKey(const StageContext& context);

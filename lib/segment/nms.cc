@@ -20,33 +20,6 @@ std::string Num(double value) {
   return std::to_string(value);
 }
 
-// The axis-aligned room box around a cuboid: [min, max] per axis.
-struct RoomBox {
-  std::array<double, 3> lo, hi;
-};
-
-RoomBox BoundingRoomBox(const Cuboid& cuboid) {
-  RoomBox box;
-  box.lo.fill(std::numeric_limits<double>::infinity());
-  box.hi.fill(-std::numeric_limits<double>::infinity());
-  for (const Eigen::Vector3d& corner : cuboid.Corners()) {
-    for (int axis = 0; axis < 3; ++axis) {
-      box.lo[axis] = std::min(box.lo[axis], corner[axis]);
-      box.hi[axis] = std::max(box.hi[axis], corner[axis]);
-    }
-  }
-  return box;
-}
-
-// False only when the boxes are certainly disjoint (touching boxes have zero IoU too, but
-// leaving them to IoU3d costs little and keeps the filter obviously conservative).
-bool MayOverlap(const RoomBox& a, const RoomBox& b) {
-  for (int axis = 0; axis < 3; ++axis) {
-    if (a.hi[axis] < b.lo[axis] || b.hi[axis] < a.lo[axis]) return false;
-  }
-  return true;
-}
-
 bool MayOverlap(const PixelBox& a, const PixelBox& b) {
   if (a.empty() || b.empty()) return false;
   return !(a.x_max < b.x_min || b.x_max < a.x_min || a.y_max < b.y_min || b.y_max < a.y_min);
@@ -296,7 +269,7 @@ StatusOr<std::vector<int>> NonMaximumSuppression(std::span<const double> scores,
     boxes.push_back(BoundingRoomBox(cuboids[i]));
   }
   return GreedySuppress(scores, options, [&](int i, int j) {
-    if (!MayOverlap(boxes[i], boxes[j])) return 0.0;
+    if (Disjoint(boxes[i], boxes[j])) return 0.0;
     return IoU3d(cuboids[i], cuboids[j]);
   });
 }
