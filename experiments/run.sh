@@ -70,5 +70,9 @@ for f in ${SHOW:-000001 000002 000003}; do
     "$bin/hs-show" --experiment "$exp" --cache "$cache" --frame "$f" --boundaries \
       --out "$out/boundaries-$f.png"
   fi
+  if grep -q '^proposals' "$exp" && [ "$ranked" = 1 ]; then
+    "$bin/hs-show" --experiment "$exp" --cache "$cache" --frame "$f" --candidates 8 \
+      --out "$out/candidates-$f.png"
+  fi
 done
 echo "Figures and pictures are in $out/"

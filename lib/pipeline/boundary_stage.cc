@@ -175,7 +175,9 @@ namespace {
 // The three stages' definitions, the one source of their keys.
 StatusOr<StageDefinition> SamplesDefinition(const StageContext& context) {
   HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetKey(context));
-  return StageDefinition{"boundary-samples", kBoundaryCodeVersion, &ConfigOf(context), {dataset}};
+  // The seed draws the textons' k-means.
+  return StageDefinition{"boundary-samples", kBoundaryCodeVersion, &ConfigOf(context),
+                         {dataset, SeedKey(context.experiment->seed())}};
 }
 StatusOr<StageDefinition> ModelDefinition(const StageContext& context) {
   HS_ASSIGN_OR_RETURN(StageDefinition samples, SamplesDefinition(context));
@@ -186,7 +188,7 @@ StatusOr<StageDefinition> MapsDefinition(const StageContext& context) {
   HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetKey(context));
   HS_ASSIGN_OR_RETURN(StageDefinition model, ModelDefinition(context));
   return StageDefinition{"boundaries", kBoundaryCodeVersion, &ConfigOf(context),
-                         {dataset, KeyOf(model)}};
+                         {dataset, KeyOf(model), SeedKey(context.experiment->seed())}};
 }
 
 }  // namespace

@@ -46,10 +46,6 @@ StatusOr<StageDefinition> ProposalsDefinition(const StageContext& context) {
   return StageDefinition{"proposals", kProposalsCodeVersion, &context.experiment->proposals(),
                          {dataset, layout, boundaries}};
 }
-// The experiment's root seed, as an input: the ranker's folds are drawn from it.
-StageKey SeedKey(uint64_t seed) {
-  return StageKey{"seed", HashBytes128(fmt::format("{}", seed))};
-}
 StatusOr<StageDefinition> RankerDefinition(const StageContext& context);
 
 // The ranker stage of the experiment ranker.model_from names.

@@ -7,11 +7,14 @@
 #include <opencv2/imgproc.hpp>
 
 #include "lib/geometry/cuboid.h"
+#include "lib/geometry/iou3d.h"
 #include "lib/pipeline/boundary_stage.h"
 #include "lib/pipeline/dataset_stage.h"
 #include "lib/pipeline/frame_data.h"
 #include "lib/pipeline/gt_cuboids_stage.h"
 #include "lib/pipeline/layout_stage.h"
+#include "lib/pipeline/proposal_stage.h"
+#include "lib/segment/nms.h"
 
 namespace hs {
 namespace {
@@ -210,6 +213,75 @@ StatusOr<cv::Mat> RenderBoundaryView(const StageContext& context, const std::str
               cv::LINE_AA);
   cv::Mat out;
   cv::hconcat(panels, out);
+  return out;
+}
+
+StatusOr<cv::Mat> RenderCandidateView(const StageContext& context, const std::string& frame_id,
+                                      int k) {
+  if (k < 1) return Status::InvalidArgument(fmt::format("--candidates: {} is below 1", k));
+  ArtifactStore& store = *context.store;
+  HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetStageKey(*context.experiment, context.experiment_dir));
+  HS_ASSIGN_OR_RETURN(StageKey layout_key, LayoutStageKey(context));
+  HS_ASSIGN_OR_RETURN(StageKey proposals_key, ProposalsStageKey(context));
+  HS_ASSIGN_OR_RETURN(StageKey candidates_key, CandidatesStageKey(context));
+  HS_ASSIGN_OR_RETURN(StageKey truth_key, GtCuboidsStageKey(context));
+  holiscene::Frame frame;
+  HS_RETURN_IF_ERROR(GetFrame(store, dataset, frame_id, &frame));
+  holiscene::FrameCandidates candidates;
+  const Status got = store.Get(candidates_key.ItemKey(frame_id), &candidates);
+  if (got.IsNotFound())
+    return Status::NotFound(fmt::format(
+        "frame '{}' has no candidates in {} (hs-extract candidates first?)", frame_id,
+        candidates_key.ToString()));
+  HS_RETURN_IF_ERROR(got);
+  holiscene::FrameProposals proposals;
+  HS_RETURN_IF_ERROR(store.Get(proposals_key.ItemKey(frame_id), &proposals));
+  holiscene::RoomLayout layout;
+  HS_RETURN_IF_ERROR(store.Get(layout_key.ItemKey(frame_id), &layout));
+  holiscene::FrameTruth truth;
+  std::vector<Cuboid> truth_boxes;
+  if (store.Get(truth_key.ItemKey(frame_id), &truth).ok())
+    for (const auto* o : EvaluatedObjects(truth)) truth_boxes.push_back(CuboidFromProto(o->cuboid()));
+
+  HS_ASSIGN_OR_RETURN(cv::Mat rgb, RgbOf(frame));
+  cv::Mat left, right;
+  cv::cvtColor(rgb, left, cv::COLOR_RGB2BGR);
+  right = left * 0.5;
+  const Intrinsics intrinsics = IntrinsicsOf(frame);
+  const Eigen::Matrix3d camera_from_room = ToMatrix(layout.room_from_camera()).transpose();
+  for (const Cuboid& t : truth_boxes)
+    DrawWireframe(left, t, camera_from_room, intrinsics, cv::Scalar(255, 255, 255), "");
+  const int w = proposals.width(), h = proposals.height();
+  std::vector<uint8_t> mask(static_cast<size_t>(w) * h);
+  const int shown = std::min(k, candidates.kept_size());
+  for (int rank = shown - 1; rank >= 0; --rank) {  // the best drawn last, on top
+    const int index = candidates.kept(rank);
+    if (index < 0 || index >= proposals.proposals_size() || !proposals.proposals(index).has_cuboid())
+      return Status::Corruption(fmt::format("{}: candidate {} is not a proposal with a cuboid",
+                                            candidates_key.ItemKey(frame_id), index));
+    const holiscene::Proposal& p = proposals.proposals(index);
+    const Cuboid box = CuboidFromProto(p.cuboid());
+    double best = 0;
+    for (const Cuboid& t : truth_boxes) best = std::max(best, IoU3d(box, t));
+    const cv::Scalar colour = ClassColor(rank + 1);
+    DrawWireframe(left, box, camera_from_room, intrinsics, colour,
+                  fmt::format("#{} {:.2f}", rank + 1, best));
+    DecodeMask(RunLengthMask{w, h, std::vector<int32_t>(p.mask_runs().begin(), p.mask_runs().end())},
+               mask.data());
+    for (int y = 0; y < right.rows; ++y)
+      for (int x = 0; x < right.cols; ++x) {
+        const int gx = x * w / right.cols, gy = y * h / right.rows;
+        if (mask[static_cast<size_t>(gy) * w + gx]) {
+          cv::Vec3b& c = right.at<cv::Vec3b>(y, x);
+          for (int i = 0; i < 3; ++i) c[i] = static_cast<uint8_t>(c[i] / 2 + colour[i] / 2);
+        }
+      }
+  }
+  cv::putText(left, fmt::format("{}: {} of {} candidates (white: truth)", frame_id, shown,
+                                candidates.kept_size()),
+              {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {255, 255, 255}, 1, cv::LINE_AA);
+  cv::Mat out;
+  cv::hconcat(std::vector<cv::Mat>{left, right}, out);
   return out;
 }
 

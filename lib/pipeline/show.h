@@ -20,6 +20,12 @@ StatusOr<cv::Mat> RenderFrameView(const StageContext& context, const std::string
 // stage.
 StatusOr<cv::Mat> RenderBoundaryView(const StageContext& context, const std::string& frame_id);
 
+// hs-show --candidates K: the frame with its first K candidates (after suppression) as
+// wireframes, each named by its rank and its 3D IoU with the best-matching evaluated
+// ground-truth cuboid (drawn in white), beside their segments. Needs the candidates stage.
+StatusOr<cv::Mat> RenderCandidateView(const StageContext& context, const std::string& frame_id,
+                                      int k);
+
 // A fixed, distinct colour per class id (BGR), so pictures of different frames agree.
 cv::Scalar ClassColor(int class_id);
 

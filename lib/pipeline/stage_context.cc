@@ -1,6 +1,9 @@
 #include "lib/pipeline/stage_context.h"
 
 #include <filesystem>
+#include <string>
+
+#include "lib/core/hash.h"
 
 namespace hs {
 
@@ -12,6 +15,10 @@ std::string ResolvePath(const std::string& path, const std::string& base) {
 
 std::string ResolveExperimentPath(const StageContext& context, const std::string& path) {
   return ResolvePath(path, context.experiment_dir);
+}
+
+StageKey SeedKey(uint64_t seed) {
+  return StageKey{"seed", HashBytes128(std::to_string(seed))};
 }
 
 }  // namespace hs

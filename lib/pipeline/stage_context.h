@@ -17,6 +17,10 @@ struct StageContext {
   RunnerOptions runner;
 };
 
+// The experiment's root seed as a stage input: stages whose results depend on it (textons,
+// cross-validation folds) list it among their inputs, so a new seed is a new key.
+StageKey SeedKey(uint64_t seed);
+
 // `path` as given when absolute, else joined to `base` (lexically normalised).
 std::string ResolvePath(const std::string& path, const std::string& base);
 // `path` resolved against the experiment's directory.

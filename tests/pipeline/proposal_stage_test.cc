@@ -2,7 +2,8 @@
 // and boundaries once per process, then proposals, ranker and candidates in a temporary store
 // holding a copy of their results. Checked: cache hits on a rerun; stored proposals consistent
 // (masks, boxes, areas, features); proposals byte-identical with 1 and 2 threads; candidate
-// sets that obey their suppression (no two kept segments with region IoU above nms_overlap, at
+// sets that obey their suppression (no two kept candidates overlapping above nms_overlap, by
+// region IoU and by 3D IoU, at
 // most max_candidates, scores descending, every index a proposal with a cuboid); a ranker whose
 // cross-validated correlation is above 0.3 (and, on the test frames it never saw, too); the
 // recall and proposal evaluations; bad config values rejected, naming the field, before the
@@ -241,16 +242,21 @@ void CheckCandidates(ArtifactStore& store, const StageKey& proposals, const Stag
     EXPECT_LE(fc.kept_size(), config.max_candidates());
     kept_total += fc.kept_size();
     std::vector<RunLengthMask> kept;
+    std::vector<Cuboid> kept_boxes;
     for (int index : fc.kept()) {
       ASSERT_GE(index, 0);
       ASSERT_LT(index, fp.proposals_size());
-      EXPECT_TRUE(fp.proposals(index).has_cuboid()) << index;
+      ASSERT_TRUE(fp.proposals(index).has_cuboid()) << index;
       kept.push_back(MaskOf(fp, fp.proposals(index)));
+      kept_boxes.push_back(CuboidFromProto(fp.proposals(index).cuboid()));
     }
+    // The overlap the configuration suppresses by: region IoU or 3D IoU.
+    const bool region = config.overlap() == "region";
     for (size_t a = 0; a < kept.size(); ++a)
       for (size_t b = a + 1; b < kept.size(); ++b)
-        EXPECT_LE(MaskIoU(kept[a], kept[b]), config.nms_overlap())
-            << "kept " << fc.kept(a) << " and " << fc.kept(b);
+        EXPECT_LE(region ? MaskIoU(kept[a], kept[b]) : IoU3d(kept_boxes[a], kept_boxes[b]),
+                  config.nms_overlap())
+            << config.overlap() << ": kept " << fc.kept(a) << " and " << fc.kept(b);
   }
   std::printf("candidates: %.1f kept a frame (at most %d)\n",
               static_cast<double>(kept_total) / kFrames, config.max_candidates());
@@ -421,7 +427,8 @@ void CheckBadConfigs(ArtifactStore& store, const holiscene::ExperimentConfig& go
   // Only the good runs' stages are in the store.
   EXPECT_EQ(CountKeys(store, "proposals/"), kFrames + 2);   // frames, @features, @manifest
   EXPECT_EQ(CountKeys(store, "ranker/"), 2);                // @model, @manifest
-  EXPECT_EQ(CountKeys(store, "candidates/"), kFrames + 1);  // frames, @manifest
+  // frames and @manifest of the two candidate stages (3D IoU and region overlap)
+  EXPECT_EQ(CountKeys(store, "candidates/"), 2 * (kFrames + 1));
 }
 
 TEST_F(ProposalStageTest, StagesRunCacheAndMeetTheirContracts) {
@@ -469,6 +476,18 @@ TEST_F(ProposalStageTest, StagesRunCacheAndMeetTheirContracts) {
   {
     SCOPED_TRACE("candidates");
     CheckCandidates(**store, proposals->key, candidates->key, experiment_->candidates());
+  }
+  {
+    // The other overlap measure: a stage of its own (a new key), obeying its suppression.
+    SCOPED_TRACE("candidates by region overlap");
+    holiscene::ExperimentConfig other = *experiment_;
+    other.mutable_candidates()->set_overlap(
+        experiment_->candidates().overlap() == "region" ? "iou3d" : "region");
+    const StageContext other_context = ContextFor(**store, other);
+    auto other_candidates = RunCandidatesStage(other_context);
+    ASSERT_TRUE(other_candidates.ok()) << other_candidates.status().ToString();
+    EXPECT_NE(other_candidates->key, candidates->key);
+    CheckCandidates(**store, proposals->key, other_candidates->key, other.candidates());
   }
   {
     SCOPED_TRACE("ranker");
