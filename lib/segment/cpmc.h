@@ -57,8 +57,8 @@ const char* CpmcBorderName(CpmcBorder border);
 
 struct CpmcOptions {
   // Foreground seeds on a grid x grid lattice, the seed (i, j) centred at ((i + 1) / (grid + 1)
-  // of the width, (j + 1) / (grid + 1) of the height). Count, >= 1. Default 7 (CPMC's is 5x5).
-  int grid = 7;
+  // of the width, (j + 1) / (grid + 1) of the height). Count, >= 1. Default 9 (CPMC's is 5x5).
+  int grid = 9;
   // Side of each seed square. Pixels, >= 1. Default 3.
   int seed_size = 3;
   // Background-seed variants; each seed is solved once per variant. Non-empty. Default all,
