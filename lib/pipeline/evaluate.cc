@@ -349,10 +349,9 @@ StatusOr<RecallEvaluation> EvaluateRecall(const StageContext& context) {
     for (const auto* o : EvaluatedObjects(ft)) r.truth.push_back(CuboidFromProto(o->cuboid()));
     s.truth = a.truth = r.truth;
     auto cuboid_of = [&](int index) -> StatusOr<Cuboid> {
-      if (index < 0 || index >= fp.proposals_size() || !fp.proposals(index).has_cuboid())
-        return Status::Corruption(fmt::format("{}: candidate {} is not a proposal with a cuboid",
-                                              candidates_key.ItemKey(item), index));
-      return CuboidFromProto(fp.proposals(index).cuboid());
+      HS_ASSIGN_OR_RETURN(const holiscene::Proposal* p,
+                          CandidateProposal(fp, index, candidates_key.ItemKey(item)));
+      return CuboidFromProto(p->cuboid());
     };
     for (int i = 0; i < fc.ranked_size(); ++i) {
       HS_ASSIGN_OR_RETURN(Cuboid c, cuboid_of(fc.ranked(i)));
@@ -423,7 +422,7 @@ StatusOr<ProposalEvaluation> EvaluateProposals(const StageContext& context) {
                                             proposals_key.ItemKey(item), w, h, labels.cols, labels.rows));
     std::vector<RunLengthMask> masks;
     for (const holiscene::Proposal& p : fp.proposals())
-      masks.push_back({w, h, std::vector<int32_t>(p.mask_runs().begin(), p.mask_runs().end())});
+      masks.push_back(ProposalMask(fp, p));
     std::vector<uint8_t> m(static_cast<size_t>(w) * h);
     for (const holiscene::GroundTruthObject* o : EvaluatedObjects(ft)) {
       if (o->label() == 0) continue;  // a given box without a mask

@@ -228,6 +228,20 @@ struct Segment {
 
 }  // namespace
 
+RunLengthMask ProposalMask(const holiscene::FrameProposals& proposals,
+                           const holiscene::Proposal& proposal) {
+  return RunLengthMask{proposals.width(), proposals.height(),
+                       std::vector<int32_t>(proposal.mask_runs().begin(), proposal.mask_runs().end())};
+}
+
+StatusOr<const holiscene::Proposal*> CandidateProposal(const holiscene::FrameProposals& proposals,
+                                                       int index, const std::string& where) {
+  if (index < 0 || index >= proposals.proposals_size() || !proposals.proposals(index).has_cuboid())
+    return Status::Corruption(
+        fmt::format("{}: candidate {} is not a proposal with a cuboid", where, index));
+  return &proposals.proposals(index);
+}
+
 std::vector<const holiscene::GroundTruthObject*> EvaluatedObjects(const holiscene::FrameTruth& truth) {
   std::vector<const holiscene::GroundTruthObject*> out;
   for (const holiscene::GroundTruthObject& o : truth.objects())
@@ -696,9 +710,7 @@ StatusOr<StageRunSummary> RunCandidatesStage(const StageContext& context) {
           const double score = predictor.Predict(row);
           index.push_back(i);
           scores.push_back(score);
-          masks.push_back(RunLengthMask{fp.width(), fp.height(),
-                                        std::vector<int32_t>(p.mask_runs().begin(),
-                                                             p.mask_runs().end())});
+          masks.push_back(ProposalMask(fp, p));
           cuboids.push_back(CuboidFromProto(p.cuboid()));
         }
         auto out = std::make_unique<holiscene::FrameCandidates>();

@@ -15,6 +15,7 @@
 #pragma once
 
 #include "lib/pipeline/stage_context.h"
+#include "lib/segment/nms.h"
 #include "schemas/boundary.pb.h"
 #include "schemas/dataset.pb.h"
 #include "schemas/geometry.pb.h"
@@ -55,6 +56,15 @@ StatusOr<holiscene::FrameProposals> ComputeFrameProposals(
     const holiscene::Frame& frame, const holiscene::RoomLayout& layout,
     const holiscene::BoundaryMaps& maps, const holiscene::ExperimentConfig& experiment,
     ProposalTimings* timings = nullptr);
+
+// A stored proposal's run-length mask on its frame's proposal grid.
+RunLengthMask ProposalMask(const holiscene::FrameProposals& proposals,
+                           const holiscene::Proposal& proposal);
+
+// The proposal a stored candidate index names, checked: Corruption naming `where` (the
+// candidates' key) when the index is out of range or the proposal has no cuboid.
+StatusOr<const holiscene::Proposal*> CandidateProposal(const holiscene::FrameProposals& proposals,
+                                                       int index, const std::string& where);
 
 // The ground-truth cuboids a frame's candidates are measured against: objects with a cuboid that
 // are neither ignored nor difficult.

@@ -255,19 +255,17 @@ StatusOr<cv::Mat> RenderCandidateView(const StageContext& context, const std::st
   std::vector<uint8_t> mask(static_cast<size_t>(w) * h);
   const int shown = std::min(k, candidates.kept_size());
   for (int rank = shown - 1; rank >= 0; --rank) {  // the best drawn last, on top
-    const int index = candidates.kept(rank);
-    if (index < 0 || index >= proposals.proposals_size() || !proposals.proposals(index).has_cuboid())
-      return Status::Corruption(fmt::format("{}: candidate {} is not a proposal with a cuboid",
-                                            candidates_key.ItemKey(frame_id), index));
-    const holiscene::Proposal& p = proposals.proposals(index);
+    HS_ASSIGN_OR_RETURN(const holiscene::Proposal* candidate,
+                        CandidateProposal(proposals, candidates.kept(rank),
+                                          candidates_key.ItemKey(frame_id)));
+    const holiscene::Proposal& p = *candidate;
     const Cuboid box = CuboidFromProto(p.cuboid());
     double best = 0;
     for (const Cuboid& t : truth_boxes) best = std::max(best, IoU3d(box, t));
     const cv::Scalar colour = ClassColor(rank + 1);
     DrawWireframe(left, box, camera_from_room, intrinsics, colour,
                   fmt::format("#{} {:.2f}", rank + 1, best));
-    DecodeMask(RunLengthMask{w, h, std::vector<int32_t>(p.mask_runs().begin(), p.mask_runs().end())},
-               mask.data());
+    DecodeMask(ProposalMask(proposals, p), mask.data());
     for (int y = 0; y < right.rows; ++y)
       for (int x = 0; x < right.cols; ++x) {
         const int gx = x * w / right.cols, gy = y * h / right.rows;

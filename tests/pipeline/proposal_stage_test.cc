@@ -162,8 +162,7 @@ std::string* ProposalStageTest::setup_error_ = nullptr;
 std::unique_ptr<ArtifactStore> ProposalStageTest::upstream_;
 
 RunLengthMask MaskOf(const holiscene::FrameProposals& fp, const holiscene::Proposal& p) {
-  return RunLengthMask{fp.width(), fp.height(),
-                       std::vector<int32_t>(p.mask_runs().begin(), p.mask_runs().end())};
+  return ProposalMask(fp, p);
 }
 
 // Masks, boxes and features of every stored proposal agree with each other and the config.
