@@ -22,6 +22,7 @@ DEB_PACKAGES := \
   libopencv-dev \
   libeigen3-dev \
   libsvm-dev \
+  liblinear-dev \
   libmatio-dev libhdf5-dev \
   nlohmann-json3-dev \
   libgtest-dev libgmock-dev libbenchmark-dev \

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <unordered_map>
 #include <chrono>
+#include <map>
+#include <set>
 #include <climits>
 #include <cmath>
 #include <cstdio>
@@ -222,6 +224,32 @@ std::vector<int> AssignGroupFolds(std::span<const int> groups, int folds, uint64
   return fold_of_row;
 }
 
+}  // namespace
+
+double AreaUnderRoc(std::span<const double> scores, std::span<const uint8_t> positive) {
+  const size_t n = std::min(scores.size(), positive.size());
+  std::vector<size_t> order(n);
+  for (size_t i = 0; i < n; ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return scores[a] < scores[b]; });
+  // Mann-Whitney: the mean rank of the positives, ties sharing their mean rank.
+  double rank_sum = 0.0;
+  int64_t positives = 0;
+  for (size_t i = 0; i < n;) {
+    size_t j = i;
+    while (j < n && scores[order[j]] == scores[order[i]]) ++j;
+    const double rank = 0.5 * static_cast<double>(i + j + 1);  // 1-based mean rank of [i, j)
+    for (size_t k = i; k < j; ++k)
+      if (positive[order[k]]) rank_sum += rank, ++positives;
+    i = j;
+  }
+  const int64_t negatives = static_cast<int64_t>(n) - positives;
+  if (positives == 0 || negatives == 0) return 0.5;
+  return (rank_sum - 0.5 * static_cast<double>(positives) * (positives + 1)) /
+         (static_cast<double>(positives) * static_cast<double>(negatives));
+}
+
+namespace {
+
 int CountDistinct(std::span<const int> groups) {
   std::vector<int> ids(groups.begin(), groups.end());
   std::sort(ids.begin(), ids.end());
@@ -300,9 +328,21 @@ StatusOr<holiscene::SvmModel> TrainSvm(std::span<const double> features, int num
   param.cache_size = options.cache_mb;
   param.eps = options.tolerance;
   param.C = options.c;
-  param.nr_weight = 0;
-  param.weight_label = nullptr;
-  param.weight = nullptr;
+  // Class balancing: class k's C is scaled by n / (classes * n_k), so every class weighs the same
+  // in the hinge loss however many rows it has.
+  std::vector<int> weight_label;
+  std::vector<double> weight;
+  if (options.type == SvmType::kCSvc && options.balance_classes) {
+    std::map<int, int> counts;
+    for (double t : targets) ++counts[static_cast<int>(t)];
+    for (const auto& [label, k] : counts) {
+      weight_label.push_back(label);
+      weight.push_back(static_cast<double>(n) / (static_cast<double>(counts.size()) * k));
+    }
+  }
+  param.nr_weight = static_cast<int>(weight.size());
+  param.weight_label = weight_label.empty() ? nullptr : weight_label.data();
+  param.weight = weight.empty() ? nullptr : weight.data();
   param.nu = 0.5;
   param.p = options.epsilon;
   param.shrinking = options.shrinking ? 1 : 0;
@@ -468,6 +508,16 @@ StatusOr<SvmPredictor> SvmPredictor::Create(const holiscene::SvmModel& model) {
 }
 
 double SvmPredictor::Predict(std::span<const double> features) const {
+  return Evaluate(features, /*decision_of_first_pair=*/false);
+}
+
+double SvmPredictor::BinaryDecisionValue(std::span<const double> features, int positive) const {
+  if (!classification_ || num_classes_ != 2) return std::numeric_limits<double>::quiet_NaN();
+  const double v = Evaluate(features, /*decision_of_first_pair=*/true);
+  return static_cast<int>(labels_[0]) == positive ? v : -v;
+}
+
+double SvmPredictor::Evaluate(std::span<const double> features, bool decision_of_first_pair) const {
   const int d = num_features_, l = num_support_vectors_;
   if (features.size() != static_cast<size_t>(d)) return std::numeric_limits<double>::quiet_NaN();
   // Scratch: the standardised row, then one kernel value per support vector.
@@ -498,7 +548,14 @@ double SvmPredictor::Predict(std::span<const double> features) const {
   }
   for (int s = 0; s < l; ++s) kvalue[s] = std::exp(-gamma_ * kvalue[s]);
 
-  if (!classification_) {
+  if (!classification_ || decision_of_first_pair) {
+    if (classification_) {
+      // The decision function of the pair (labels[0], labels[1]): positive for labels[0].
+      const double* coef_0 = sv_coef_.data();  // row 0 holds both classes' SVs of this pair
+      double sum = 0.0;
+      for (int s = class_start_[0]; s < class_start_[2]; ++s) sum += coef_0[s] * kvalue[s];
+      return sum - rho_[0];
+    }
     const double* coef = sv_coef_.data();
     double sum = 0.0;
     for (int s = 0; s < l; ++s) sum += coef[s] * kvalue[s];
@@ -591,6 +648,13 @@ StatusOr<SvmCrossValidation> CrossValidateSvm(std::span<const double> features, 
     cv.fold_of_row = AssignGroupFolds(groups, cv.folds, options.seed);
   }
   cv.predictions.assign(n, 0.0);
+  // Two classes: the decision values too, positive for the larger label.
+  std::set<int> labels;
+  if (options.type == SvmType::kCSvc)
+    for (double t : targets) labels.insert(static_cast<int>(t));
+  const bool binary = labels.size() == 2;
+  const int positive_label = binary ? *labels.rbegin() : 0;
+  if (binary) cv.decision_values.assign(n, 0.0);
   std::vector<double> train_features, train_targets;
   for (int fold = 0; fold < cv.folds; ++fold) {
     train_features.clear();
@@ -608,7 +672,17 @@ StatusOr<SvmCrossValidation> CrossValidateSvm(std::span<const double> features, 
     auto predictor = SvmPredictor::Create(*model);
     if (!predictor.ok()) return predictor.status().WithContext(context);
     for (int i = 0; i < n; ++i)
-      if (cv.fold_of_row[i] == fold) cv.predictions[i] = predictor->Predict(features.subspan(i * d, d));
+      if (cv.fold_of_row[i] == fold) {
+        cv.predictions[i] = predictor->Predict(features.subspan(i * d, d));
+        if (binary)
+          cv.decision_values[i] =
+              predictor->BinaryDecisionValue(features.subspan(i * d, d), positive_label);
+      }
+  }
+  if (binary) {
+    std::vector<uint8_t> positive(n);
+    for (int i = 0; i < n; ++i) positive[i] = static_cast<int>(targets[i]) == positive_label;
+    cv.auc = AreaUnderRoc(cv.decision_values, positive);
   }
 
   if (options.type == SvmType::kCSvc) {
@@ -664,13 +738,17 @@ StatusOr<SvmGridSearchResult> GridSearchSvm(std::span<const double> features, in
       cell.mean_squared_error = cv.mean_squared_error;
       cell.correlation = cv.correlation;
       cell.accuracy = cv.accuracy;
+      cell.auc = cv.auc;
       spdlog::debug("svm grid: C {} gamma {}: mse {:.6g} correlation {:.6f} accuracy {:.4f}", c,
                     gamma, cell.mean_squared_error, cell.correlation, cell.accuracy);
       result.cells.push_back(cell);
     }
   }
   const auto better = [&](const SvmGridCell& a, const SvmGridCell& b) {
-    if (options.type == SvmType::kCSvc) return a.accuracy > b.accuracy;
+    if (options.type == SvmType::kCSvc) {
+      if (a.auc != b.auc) return a.auc > b.auc;  // 0 for both unless two classes
+      return a.accuracy > b.accuracy;
+    }
     if (a.correlation != b.correlation) return a.correlation > b.correlation;
     return a.mean_squared_error < b.mean_squared_error;
   };

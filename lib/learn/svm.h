@@ -51,6 +51,9 @@ struct SvmOptions {
   // libsvm's shrinking heuristic (libsvm's -h); same optimum either way, usually faster.
   // Default true.
   bool shrinking = true;
+  // C-SVC: scale each class's C by n / (classes * rows of the class), so a rare class weighs as
+  // much as a common one (libsvm's -wi). Default false.
+  bool balance_classes = false;
   // Seed of the cross-validation fold assignment (training itself draws no random numbers).
   // Default 0.
   uint64_t seed = 0;
@@ -86,12 +89,21 @@ class SvmPredictor {
   // subtract-multiply-adds plus num_support_vectors exp().
   double Predict(std::span<const double> features) const;
 
+  // A two-class C-SVC's decision value, signed so that it is positive for the class labelled
+  // `positive` (libsvm's decision value of the pair, negated when `positive` is the model's
+  // second label): the score of a one-vs-rest classifier. NaN for a model that is not a
+  // two-class C-SVC, or for a row of another size.
+  double BinaryDecisionValue(std::span<const double> features, int positive) const;
+
   // Predictions for row-major rows of num_features() values each, into `predictions` (one per
   // row). InvalidArgument naming the argument on a size mismatch or a non-finite feature.
   Status PredictBatch(std::span<const double> features, std::span<double> predictions) const;
 
  private:
   SvmPredictor() = default;
+  // Predict's body; with decision_of_first_pair, a C-SVC returns the decision value of the pair
+  // (labels[0], labels[1]) instead of the vote.
+  double Evaluate(std::span<const double> features, bool decision_of_first_pair) const;
 
   bool classification_ = false;
   int num_features_ = 0;
@@ -124,6 +136,11 @@ struct SvmCrossValidation {
   double correlation = 0.0;
   // C-SVC: fraction of rows predicted correctly, in [0, 1]. 0 for epsilon-SVR.
   double accuracy = 0.0;
+  // Two-class C-SVC: the out-of-fold decision values (SvmPredictor::BinaryDecisionValue,
+  // positive for the larger label) and their area under the ROC curve for that label, in
+  // [0, 1]. Empty and 0 otherwise.
+  std::vector<double> decision_values;
+  double auc = 0.0;
 };
 
 // k-fold cross-validation with k = min(folds, rows) (leave-one-out when rows < folds), folds
@@ -140,12 +157,17 @@ StatusOr<SvmCrossValidation> CrossValidateSvm(std::span<const double> features, 
                                               const SvmOptions& options, int folds,
                                               std::span<const int> groups = {});
 
+// Area under the ROC curve of `scores` for the rows where `positive` is nonzero (the
+// Mann-Whitney statistic, ties counted half), in [0, 1]; 0.5 when either side is empty.
+double AreaUnderRoc(std::span<const double> scores, std::span<const uint8_t> positive);
+
 struct SvmGridCell {
   double c = 0.0;
   double gamma = 0.0;  // as given (0 = 1 / num_features)
   double mean_squared_error = 0.0;  // epsilon-SVR
   double correlation = 0.0;         // epsilon-SVR
   double accuracy = 0.0;            // C-SVC
+  double auc = 0.0;                 // two-class C-SVC
 };
 
 struct SvmGridSearchResult {
@@ -158,8 +180,9 @@ struct SvmGridSearchResult {
 
 // Cross-validates every (C, gamma) of the grid on the same folds (options.seed, and `groups` as
 // CrossValidateSvm's) and picks the
-// best: epsilon-SVR by highest correlation, ties to the lower mean squared error; C-SVC by
-// highest accuracy; remaining ties to the first cell tried. options.c and options.gamma are
+// best: epsilon-SVR by highest correlation, ties to the lower mean squared error; two-class
+// C-SVC by highest AUC, then accuracy; other C-SVC by highest accuracy; remaining ties to the
+// first cell tried. options.c and options.gamma are
 // replaced by the grid's values. InvalidArgument naming c_values / gamma_values when one is empty
 // or holds a value out of range, plus CrossValidateSvm's errors.
 StatusOr<SvmGridSearchResult> GridSearchSvm(std::span<const double> features, int num_features,

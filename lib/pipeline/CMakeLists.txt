@@ -14,4 +14,4 @@ add_library(hs_pipeline STATIC
   proposal_stage.cc
   synth_job.cc
 )
-target_link_libraries(hs_pipeline PUBLIC hs_eval hs_learn hs_segment hs_boundary hs_synth hs_io hs_geometry hs_store hs_core)
+target_link_libraries(hs_pipeline PUBLIC hs_eval hs_learn hs_features hs_segment hs_boundary hs_synth hs_io hs_geometry hs_store hs_core)

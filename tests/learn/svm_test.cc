@@ -126,6 +126,13 @@ class LibsvmReference {
     std::vector<svm_node> nodes(row.size() + 1);
     return svm_predict(model_ptr_, Standardise(row, nodes.data()));
   }
+  // A two-class model's decision value, libsvm's sign (positive for its first label).
+  double DecisionValue(std::span<const double> row) const {
+    std::vector<svm_node> nodes(row.size() + 1);
+    double value = 0;
+    svm_predict_values(model_ptr_, Standardise(row, nodes.data()), &value);
+    return value;
+  }
 
  private:
   svm_node* Standardise(std::span<const double> row, svm_node* out) const {
@@ -228,6 +235,66 @@ TEST(SvmTest, CsvcSeparatesTwoBlobs) {
   EXPECT_EQ(model->labels(0), 1);  // libsvm puts +1 first in a -1/+1 problem
   // Centres 4.2 sd apart: the Bayes error is about 1.8%.
   EXPECT_GT(Accuracy(PredictAll(*model, test), test.y), 0.95);
+}
+
+TEST(SvmTest, BinaryDecisionValueEqualsLibsvmsAndIsSignedForTheGivenClass) {
+  // Labels 0 and 1, with 0 first in the rows: libsvm's decision value is positive for 0.
+  const Data train = Blobs({{0, 0}, {2, 1}}, {0, 1}, 60, 1.0, 21);
+  auto model = TrainSvm(train.x, train.num_features, train.y, ClassificationOptions());
+  ASSERT_TRUE(model.ok()) << model.status().ToString();
+  ASSERT_EQ(model->labels(0), 0);
+  const LibsvmReference reference(*model, train);
+  auto predictor = SvmPredictor::Create(*model);
+  ASSERT_TRUE(predictor.ok());
+  for (double a = -2; a <= 4; a += 0.25)
+    for (double b = -2; b <= 3; b += 0.25) {
+      const double row[2] = {a, b};
+      const double libsvm = reference.DecisionValue(row);
+      EXPECT_NEAR(predictor->BinaryDecisionValue(row, 0), libsvm, 1e-12 * (1 + std::abs(libsvm)));
+      EXPECT_NEAR(predictor->BinaryDecisionValue(row, 1), -libsvm, 1e-12 * (1 + std::abs(libsvm)));
+      // The sign agrees with the vote.
+      if (std::abs(libsvm) > 1e-9)
+        EXPECT_EQ(predictor->Predict(row), predictor->BinaryDecisionValue(row, 1) > 0 ? 1 : 0);
+    }
+  const Data three = ThreeBlobs(20, 3);
+  auto multi = TrainSvm(three.x, three.num_features, three.y, ClassificationOptions());
+  ASSERT_TRUE(multi.ok());
+  const double row[2] = {0, 0};
+  EXPECT_TRUE(std::isnan(SvmPredictor::Create(*multi)->BinaryDecisionValue(row, 7)));
+}
+
+TEST(SvmTest, BalancedClassesRaiseTheRareClassesRecallAndCrossValidationGivesAuc) {
+  // 300 of class 0 against 30 of class 1, overlapping.
+  Data train = Blobs({{0, 0}}, {0}, 300, 1.0, 31);
+  const Data rare = Blobs({{1.5, 0}}, {1}, 30, 1.0, 32);
+  train.x.insert(train.x.end(), rare.x.begin(), rare.x.end());
+  train.y.insert(train.y.end(), rare.y.begin(), rare.y.end());
+  const Data test = Blobs({{1.5, 0}}, {1}, 200, 1.0, 33);
+  SvmOptions plain = ClassificationOptions();
+  SvmOptions balanced = plain;
+  balanced.balance_classes = true;
+  auto a = TrainSvm(train.x, 2, train.y, plain);
+  auto b = TrainSvm(train.x, 2, train.y, balanced);
+  ASSERT_TRUE(a.ok() && b.ok());
+  const double recall_plain = Accuracy(PredictAll(*a, test), test.y);
+  const double recall_balanced = Accuracy(PredictAll(*b, test), test.y);
+  EXPECT_GT(recall_balanced, recall_plain + 0.2) << recall_plain << " " << recall_balanced;
+  auto cv = CrossValidateSvm(train.x, 2, train.y, balanced, 3);
+  ASSERT_TRUE(cv.ok());
+  ASSERT_EQ(cv->decision_values.size(), train.y.size());
+  // Centres 1.5 sd apart: the best AUC is about Phi(1.5 / sqrt(2)) = 0.86.
+  EXPECT_GT(cv->auc, 0.75);
+  EXPECT_LT(cv->auc, 0.95);
+}
+
+TEST(SvmTest, AreaUnderRocCountsTiesHalf) {
+  const std::vector<double> scores = {0.1, 0.4, 0.35, 0.8};
+  const std::vector<uint8_t> positive = {0, 0, 1, 1};
+  EXPECT_DOUBLE_EQ(AreaUnderRoc(scores, positive), 0.75);
+  const std::vector<double> tied = {1, 1, 1, 1};
+  EXPECT_DOUBLE_EQ(AreaUnderRoc(tied, positive), 0.5);
+  const std::vector<uint8_t> none = {0, 0, 0, 0};
+  EXPECT_DOUBLE_EQ(AreaUnderRoc(scores, none), 0.5);
 }
 
 TEST(SvmTest, CsvcSeparatesThreeBlobs) {

@@ -1,0 +1,17 @@
+# The descriptors behind the unaries (Lin et al. Sec. 4.1), one library each:
+#   hs_kdes            dense RGB-D kernel descriptors pooled per superpixel (segmentation unary)
+#   hs_scene_features  global scene descriptors (scene-appearance unary)
+#   hs_geometry_features  the 10-d cuboid geometry of the paper's Fig. 3 (geometry unary)
+# hs_features is all three.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc)
+find_package(Eigen3 REQUIRED NO_MODULE)
+foreach(lib hs_kdes hs_scene_features hs_geometry_features)
+  string(REPLACE "hs_" "" stem ${lib})
+  string(REPLACE "kdes" "kernel_descriptors" stem ${stem})
+  string(REPLACE "scene_features" "scene_descriptors" stem ${stem})
+  add_library(${lib} STATIC ${stem}.cc)
+  target_link_libraries(${lib} PUBLIC hs_core hs_geometry hs_schemas Eigen3::Eigen ${OpenCV_LIBS})
+  target_include_directories(${lib} SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+endforeach()
+add_library(hs_features INTERFACE)
+target_link_libraries(hs_features INTERFACE hs_kdes hs_scene_features hs_geometry_features)
