@@ -4,6 +4,7 @@
 #include "cmd/common.h"
 #include "lib/core/logging.h"
 #include "lib/pipeline/evaluate.h"
+#include "lib/pipeline/unary_evaluation.h"
 
 int main(int argc, char** argv) {
   constexpr char kProgram[] = "hs-eval";
@@ -17,7 +18,10 @@ int main(int argc, char** argv) {
       "  recall   base recall against K of the candidates (3D IoU > 0.5), ranked without and\n"
       "           with non-maximum suppression (--svg FILE draws the two curves)\n"
       "  proposals  per object, the best proposal's region IoU with its mask and 3D IoU\n"
-      "Not built yet: labels, detections.\n"
+      "  unaries  accuracy of each unary alone on the ground-truth cuboids (segmentation,\n"
+      "           geometry, their learned combination), scene accuracy and superpixel pixel\n"
+      "           accuracy, with per-class figures and confusion matrices (--json)\n"
+      "Not built yet: detections (the CRF).\n"
       "Example:\n"
       "  hs-eval layout --experiment experiments/demo/experiment.pbtxt --cache cache --json",
       "hs-eval"};
@@ -34,6 +38,7 @@ int main(int argc, char** argv) {
   auto* boundaries = app.add_subcommand("boundaries", "boundary precision and recall");
   auto* recall = app.add_subcommand("recall", "base recall of the candidates against K");
   auto* proposals = app.add_subcommand("proposals", "segment and cuboid quality of the proposals");
+  auto* unaries = app.add_subcommand("unaries", "accuracy of the unaries alone");
   std::string svg_path;
   recall->add_option("--svg", svg_path, "also write the recall curves to this SVG file");
   CLI11_PARSE(app, argc, argv);
@@ -103,6 +108,28 @@ int main(int argc, char** argv) {
                   e->cuboid_recall_50);
       std::printf("  a segment of region IoU > 0.7 gives a box of 3D IoU > 0.5 for %.3f\n",
                   e->cuboid_given_region_70);
+    }
+    return 0;
+  }
+  if (*unaries) {
+    auto e = hs::EvaluateUnaries(context);
+    if (!e.ok()) return hs::cmd::Report(kProgram, e.status());
+    if (json) {
+      std::printf("%s\n", hs::ToJson(*e).c_str());
+    } else {
+      std::printf("unaries: %d ground-truth cuboids in %d %s frames (paper, NYUv2: 54.46, 42.85, "
+                  "59.02; scene 55.20)\n", e->objects, e->frames, e->split.c_str());
+      std::printf("  accuracy: segmentation %.2f%%, geometry %.2f%%, seg + geo %.2f%%\n",
+                  100 * e->accuracy.segmentation, 100 * e->accuracy.geometry,
+                  100 * e->accuracy.seg_geo);
+      std::printf("  scene: %.2f%% of %d frames\n", 100 * e->scene_accuracy, e->scene_frames);
+      std::printf("  superpixel pixel accuracy: %.2f%% of %lld labelled pixels\n",
+                  100 * e->superpixel_pixel_accuracy, static_cast<long long>(e->labelled_pixels));
+      for (size_t l = 0; l < e->classes.size(); ++l)
+        if (e->class_count[l] > 0)
+          std::printf("    %-14s %5d  seg %5.1f%%  geo %5.1f%%  both %5.1f%%\n",
+                      e->classes[l].c_str(), e->class_count[l], 100 * e->per_class[l].segmentation,
+                      100 * e->per_class[l].geometry, 100 * e->per_class[l].seg_geo);
     }
     return 0;
   }

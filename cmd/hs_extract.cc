@@ -5,9 +5,12 @@
 #include "cmd/common.h"
 #include "lib/core/logging.h"
 #include "lib/pipeline/boundary_stage.h"
+#include "lib/pipeline/descriptor_stage.h"
+#include "lib/pipeline/features_stage.h"
 #include "lib/pipeline/gt_cuboids_stage.h"
 #include "lib/pipeline/layout_stage.h"
 #include "lib/pipeline/proposal_stage.h"
+#include "lib/pipeline/superpixel_stage.h"
 
 int main(int argc, char** argv) {
   constexpr char kProgram[] = "hs-extract";
@@ -21,7 +24,13 @@ int main(int argc, char** argv) {
       "              (reads: dataset, layout, boundaries)\n"
       "  candidates  proposals scored by the ranker (hs-train-ranker), suppressed, the best\n"
       "              kept (reads: proposals, ranker)\n"
-      "Not built yet: superpixels as a stage of their own, features.\n"
+      "  superpixels SLIC superpixels on colour and depth, seeded on gPb_rgbd minima\n"
+      "              (reads: dataset, boundaries)\n"
+      "  descriptors RGB-D kernel descriptors pooled per superpixel, their projections learned\n"
+      "              on training frames first, and a scene descriptor per frame\n"
+      "              (reads: dataset, layout, superpixels)\n"
+      "  features    every unary of every candidate and ground-truth cuboid, and the scene's\n"
+      "              (reads: descriptors, candidates, gt-cuboids, unary-models of hs-train-svm)\n"
       "Example:\n"
       "  hs-extract layout --experiment experiments/demo/experiment.pbtxt --cache cache",
       "hs-extract"};
@@ -38,6 +47,9 @@ int main(int argc, char** argv) {
   auto* boundaries = app.add_subcommand("boundaries", "boundary maps per frame");
   auto* proposals = app.add_subcommand("proposals", "CPMC-RGBD proposals and cuboids per frame");
   auto* candidates = app.add_subcommand("candidates", "ranked, suppressed candidates per frame");
+  auto* superpixels = app.add_subcommand("superpixels", "superpixels per frame");
+  auto* descriptors = app.add_subcommand("descriptors", "superpixel and scene descriptors per frame");
+  auto* features = app.add_subcommand("features", "the unaries of every cuboid per frame");
   CLI11_PARSE(app, argc, argv);
   hs::InitLogging(flags.verbosity);
 
@@ -49,6 +61,9 @@ int main(int argc, char** argv) {
   if (*boundaries) run = hs::RunBoundaryStages;
   if (*proposals) run = hs::RunProposalsStage;
   if (*candidates) run = hs::RunCandidatesStage;
+  if (*superpixels) run = hs::RunSuperpixelsStage;
+  if (*descriptors) run = hs::RunDescriptorStages;
+  if (*features) run = hs::RunFeaturesStage;
   auto summary = run((*session)->context);
   if (!summary.ok()) return hs::cmd::Report(kProgram, summary.status());
   hs::cmd::PrintStageSummary(*summary);

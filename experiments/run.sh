@@ -44,6 +44,29 @@ if grep -q '^proposals' "$exp"; then
     echo "(no ranker: candidates and recall skipped)"
   fi
 fi
+# The unaries: superpixels, descriptors, the unary models (hs-train-svm) and every candidate's
+# and ground-truth cuboid's unaries. Models taken from another experiment (model_from) need that
+# one run first; without them the models, features and their evaluation are skipped.
+unaries=0
+if grep -q '^features' "$exp" && [ "$ranked" = 1 ]; then
+  echo "== hs-extract superpixels =="
+  "$bin/hs-extract" superpixels --experiment "$exp" --cache "$cache"
+  described=1
+  echo "== hs-extract descriptors =="
+  "$bin/hs-extract" descriptors --experiment "$exp" --cache "$cache" || described=0
+  if [ "$described" = 1 ]; then
+    echo "== hs-train-svm =="
+    unaries=1
+    "$bin/hs-train-svm" --experiment "$exp" --cache "$cache" > "$out/unary-models.txt" || unaries=0
+    tail -n 1 "$out/unary-models.txt"
+  fi
+  if [ "$unaries" = 1 ]; then
+    echo "== hs-extract features =="
+    "$bin/hs-extract" features --experiment "$exp" --cache "$cache"
+  else
+    echo "(no descriptor or unary models: features skipped)"
+  fi
+fi
 echo "== hs-eval layout =="
 "$bin/hs-eval" layout --experiment "$exp" --cache "$cache" --json | tee "$out/layout.json"
 if grep -q 'synth_truth' "$exp"; then
@@ -62,6 +85,11 @@ if grep -q '^proposals' "$exp"; then
     "$bin/hs-eval" recall --experiment "$exp" --cache "$cache" --json --svg "$out/recall.svg" \
       | tee "$out/recall.json"
   fi
+fi
+if [ "$unaries" = 1 ]; then
+  echo "== hs-eval unaries =="
+  "$bin/hs-eval" unaries --experiment "$exp" --cache "$cache" --json > "$out/unaries.json"
+  "$bin/hs-eval" unaries --experiment "$exp" --cache "$cache"
 fi
 echo "== hs-show =="
 for f in ${SHOW:-000001 000002 000003}; do

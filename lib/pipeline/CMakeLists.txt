@@ -12,6 +12,12 @@ add_library(hs_pipeline STATIC
   evaluate.cc
   show.cc
   proposal_stage.cc
+  superpixel_stage.cc
+  model_from.cc
+  descriptor_stage.cc
+  unary_models_stage.cc
+  features_stage.cc
+  unary_evaluation.cc
   synth_job.cc
 )
 target_link_libraries(hs_pipeline PUBLIC hs_eval hs_learn hs_features hs_segment hs_boundary hs_synth hs_io hs_geometry hs_store hs_core)

@@ -24,6 +24,7 @@
 #include "lib/pipeline/frame_data.h"
 #include "lib/pipeline/gt_cuboids_stage.h"
 #include "lib/pipeline/layout_stage.h"
+#include "lib/pipeline/model_from.h"
 #include "lib/segment/cpmc.h"
 #include "lib/segment/nms.h"
 #include "lib/segment/segment_features.h"
@@ -50,17 +51,14 @@ StatusOr<StageDefinition> RankerDefinition(const StageContext& context);
 
 // The ranker stage of the experiment ranker.model_from names.
 StatusOr<StageKey> RankerFromKey(const StageContext& context) {
-  const std::string path = ResolveExperimentPath(context, context.experiment->ranker().model_from());
-  HS_ASSIGN_OR_RETURN(const holiscene::ExperimentConfig other, LoadExperiment(path));
-  if (!other.ranker().model_from().empty())
+  HS_ASSIGN_OR_RETURN(std::unique_ptr<OtherExperiment> other,
+                      LoadOtherExperiment(context, "ranker.model_from",
+                                          context.experiment->ranker().model_from()));
+  if (!other->experiment.ranker().model_from().empty())
     return Status::InvalidArgument(fmt::format(
         "ranker.model_from: {} takes its ranker from another experiment too; name the one that "
-        "learns it", path));
-  StageContext from = context;
-  from.experiment = &other;
-  const std::string dir = std::filesystem::path(path).parent_path().string();
-  from.experiment_dir = dir.empty() ? "." : dir;
-  HS_ASSIGN_OR_RETURN(StageDefinition def, RankerDefinition(from));
+        "learns it", context.experiment->ranker().model_from()));
+  HS_ASSIGN_OR_RETURN(StageDefinition def, RankerDefinition(other->context));
   return KeyOf(def);
 }
 
@@ -573,6 +571,30 @@ void TakeRows(const RankerRows& rows, const std::vector<size_t>& subset, std::ve
 }
 
 }  // namespace
+
+StatusOr<holiscene::SvmModel> TrainRankerOn(const StageContext& context,
+                                            const std::vector<std::string>& frames, double c,
+                                            double gamma) {
+  ArtifactStore& store = *context.store;
+  const holiscene::RankerConfig& config = context.experiment->ranker();
+  HS_ASSIGN_OR_RETURN(const StageDefinition def, RankerDefinition(context));
+  if (!config.model_from().empty())
+    return Status::FailedPrecondition(
+        "ranker.model_from: the ranker is another experiment's; it has no fold models here");
+  HS_ASSIGN_OR_RETURN(RankerRows rows, CollectRankerRows(store, def.inputs[0], def.inputs[1], frames));
+  if (rows.targets.size() < 10)
+    return Status::FailedPrecondition(fmt::format(
+        "ranker: {} proposals in {} frames; need at least 10", rows.targets.size(), rows.frames));
+  SvmOptions options;
+  options.type = SvmType::kEpsilonSvr;
+  options.epsilon = config.epsilon();
+  options.seed = context.experiment->seed();
+  options.c = c;
+  options.gamma = gamma;
+  std::vector<double> x, y;
+  TakeRows(rows, EvenSubset(rows.targets.size(), config.max_samples()), &x, &y);
+  return TrainSvm(x, rows.num_features, y, options);
+}
 
 StatusOr<StageRunSummary> RunRankerStage(const StageContext& context) {
   ArtifactStore& store = *context.store;

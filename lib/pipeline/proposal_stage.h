@@ -37,6 +37,14 @@ StatusOr<StageRunSummary> RunProposalsStage(const StageContext& context);
 StatusOr<StageRunSummary> RunRankerStage(const StageContext& context);
 StatusOr<StageRunSummary> RunCandidatesStage(const StageContext& context);
 
+// The ranker's SVR trained as the ranker stage trains it (the same rows, sampled the same way)
+// but on `frames` only and with the given C and gamma: the ranker of one fold of the training
+// frames, for out-of-fold ranking scores. The proposals and gt-cuboids stages must be complete.
+// FailedPrecondition when the ranker comes from another experiment (ranker.model_from).
+StatusOr<holiscene::SvmModel> TrainRankerOn(const StageContext& context,
+                                            const std::vector<std::string>& frames, double c,
+                                            double gamma);
+
 // Where one frame's proposal time went, in milliseconds.
 struct ProposalTimings {
   double prepare_ms = 0;      // decoding, shrinking, points and normals

@@ -9,3 +9,7 @@ target_compile_definitions(pipeline_test PRIVATE
   HS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(pipeline_test hs-cache hs_test_stage_child)
 gtest_discover_tests(pipeline_test DISCOVERY_TIMEOUT 30)
+add_executable(unary_stages_test unary_stages_test.cc)
+target_link_libraries(unary_stages_test PRIVATE hs_pipeline hs_test_util GTest::gtest_main)
+target_compile_definitions(unary_stages_test PRIVATE HS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+gtest_discover_tests(unary_stages_test DISCOVERY_TIMEOUT 30)

@@ -1,0 +1,59 @@
+// hs-train-svm: trains the unary models of an experiment (stage "unary-models").
+#include <cstdio>
+
+#include "cmd/common.h"
+#include "lib/core/logging.h"
+#include "lib/pipeline/frame_data.h"
+#include "lib/pipeline/unary_models_stage.h"
+#include "schemas/unaries.pb.h"
+
+int main(int argc, char** argv) {
+  constexpr char kProgram[] = "hs-train-svm";
+  CLI::App app{
+      "hs-train-svm: train the unaries on the training split, each for the whole split and for\n"
+      "every fold of it (the out-of-fold models that score the training frames):\n"
+      "  segmentation  a linear SVM (liblinear) over the superpixel descriptors\n"
+      "  geometry      an RBF SVM per object class over the 10 cuboid geometry features\n"
+      "  scene         an RBF SVM per scene type over the scene descriptor\n"
+      "  ranker        the ranker's SVR, per fold\n"
+      "C and gamma by cross-validation by frame; each model's figures are printed. A run that is\n"
+      "stopped keeps its finished models. Reads: descriptors, candidates, gt-cuboids, ranker.\n"
+      "Writes: unary-models/<key>/<family>-<class>-<fold>, @classes, @folds.\n"
+      "Example:\n"
+      "  hs-train-svm --experiment experiments/demo/experiment.pbtxt --cache cache",
+      "hs-train-svm"};
+  hs::cmd::CommonFlags flags;
+  hs::cmd::AddCommonFlags(app, &flags);
+  std::string experiment_path;
+  int threads = -1;
+  app.add_option("--experiment", experiment_path, "experiment.pbtxt")->required();
+  app.add_option("--threads", threads, "models trained at once (default: runtime.threads, 0 = all cores)");
+  CLI11_PARSE(app, argc, argv);
+  hs::InitLogging(flags.verbosity);
+
+  auto session = hs::cmd::OpenExperiment(app, flags, experiment_path, /*create=*/true, threads);
+  if (!session.ok()) return hs::cmd::Report(kProgram, session.status());
+  const hs::StageContext& context = (*session)->context;
+  auto summary = hs::RunUnaryModelsStage(context);
+  if (!summary.ok()) return hs::cmd::Report(kProgram, summary.status());
+  hs::cmd::PrintStageSummary(*summary, "models");
+  auto items = hs::ListStageItems(*context.store, summary->key);
+  if (!items.ok()) return hs::cmd::Report(kProgram, items.status());
+  holiscene::UnaryClasses classes;
+  (void)context.store->Get(summary->key.ItemKey("@classes"), &classes);
+  std::printf("%-22s %-14s %6s %6s %8s %8s %7s %7s\n", "model", "class", "rows", "frames", "C",
+              "gamma", "cv_auc", "cv_acc");
+  for (const std::string& item : *items) {
+    holiscene::UnaryModel m;
+    if (!context.store->Get(summary->key.ItemKey(item), &m).ok()) continue;
+    std::string name;
+    if (m.family() == "geometry" && m.class_id() >= 1 && m.class_id() <= classes.objects_size())
+      name = classes.objects(m.class_id() - 1);
+    else if (m.family() == "scene" && m.class_id() >= 0 && m.class_id() < classes.scenes_size())
+      name = classes.scenes(m.class_id());
+    std::printf("%-22s %-14s %6d %6d %8g %8g %7.3f %7.3f\n", item.c_str(), name.c_str(),
+                m.train_rows(), m.train_frames(), m.c(), m.gamma(), m.cv_auc(), m.cv_accuracy());
+  }
+  std::printf("unary-models: %zu models, %.1f s\n", items->size(), summary->seconds);
+  return 0;
+}

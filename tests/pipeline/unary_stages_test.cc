@@ -1,0 +1,378 @@
+// The unary stages end to end on 12 synthetic frames (6 train): the upstream stages once per
+// process (dataset, layout, gt-cuboids, boundaries, cheap proposals, ranker, candidates), then
+// superpixels, descriptors, unary-models and features in temporary stores holding a copy of
+// them. Checked: a superpixel map covers every pixel exactly once; cache hits on a rerun; every
+// fold model never saw its own fold's frames (by construction: its recorded frames, and the
+// rows it was trained on), and the features of a training frame are its fold's models' scores;
+// a stored model read back predicts what the features stage stored; models are identical when
+// trained twice, with 1 and with 2 threads; the unary evaluation's figures are fractions; a bad
+// config fails naming the field and writes nothing. Everything upstream is configured cheaply.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "lib/core/proto_text.h"
+#include "lib/features/geometry_features.h"
+#include "lib/pipeline/boundary_stage.h"
+#include "lib/pipeline/dataset_stage.h"
+#include "lib/pipeline/descriptor_stage.h"
+#include "lib/pipeline/features_stage.h"
+#include "lib/pipeline/frame_data.h"
+#include "lib/pipeline/gt_cuboids_stage.h"
+#include "lib/pipeline/layout_stage.h"
+#include "lib/pipeline/proposal_stage.h"
+#include "lib/pipeline/superpixel_stage.h"
+#include "lib/pipeline/synth_job.h"
+#include "lib/pipeline/unary_evaluation.h"
+#include "lib/pipeline/unary_models_stage.h"
+#include "lib/store/lmdb_env.h"
+#include "tests/store/test_util.h"
+
+namespace hs {
+namespace {
+
+const std::string kRepo = HS_SOURCE_DIR;
+constexpr int kFrames = 12;
+constexpr int kTrainFrames = 6;
+
+using Clock = std::chrono::steady_clock;
+double SecondsSince(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+StageContext ContextFor(ArtifactStore& store, const holiscene::ExperimentConfig& e, int threads = 2) {
+  StageContext context;
+  context.store = &store;
+  context.experiment = &e;
+  context.experiment_dir = "/";
+  context.runner.progress = Progress::Mode::kSilent;
+  context.runner.threads = threads;
+  return context;
+}
+
+Status CopyStore(ArtifactStore& from, ArtifactStore& to) {
+  HS_ASSIGN_OR_RETURN(auto read, from.env().BeginRead());
+  HS_ASSIGN_OR_RETURN(auto write, to.env().BeginWrite());
+  Status put;
+  HS_RETURN_IF_ERROR(ScanPrefix(*read, "", [&](std::string_view key, std::string_view value) {
+    put = write->Put(key, value);
+    return put.ok();
+  }));
+  HS_RETURN_IF_ERROR(put);
+  return write->Commit();
+}
+
+// Every key and raw value under `prefix`.
+std::vector<std::pair<std::string, std::string>> Values(ArtifactStore& store, const std::string& prefix) {
+  std::vector<std::pair<std::string, std::string>> out;
+  auto txn = store.env().BeginRead();
+  if (!txn.ok()) return out;
+  (void)ScanPrefix(**txn, prefix, [&](std::string_view k, std::string_view v) {
+    out.emplace_back(std::string(k), std::string(v));
+    return true;
+  });
+  return out;
+}
+
+class UnaryStagesTest : public testing::Test {
+ protected:
+  static holiscene::ExperimentConfig Experiment() {
+    holiscene::ExperimentConfig e;
+    e.mutable_dataset()->set_source(holiscene::DatasetConfig::NYUV2);
+    e.mutable_dataset()->set_path(dir_->Sub("synth") + "/nyu_depth_v2_labeled.mat");
+    e.mutable_gt_cuboids()->set_class_map(kRepo + "/configs/classes/nyu21.pbtxt");
+    holiscene::BoundaryConfig& b = *e.mutable_boundaries();
+    b.set_num_eigenvectors(0);
+    b.set_train_frames(2);
+    b.set_samples_per_frame(400);
+    holiscene::ProposalsConfig& p = *e.mutable_proposals();
+    p.set_grid(3);
+    p.set_num_lambdas(8);
+    p.set_max_proposals(80);
+    e.mutable_ranker()->set_max_samples(400);
+    e.mutable_ranker()->set_cv_samples(200);
+    e.mutable_descriptors()->set_train_frames(3);
+    holiscene::UnaryModelsConfig& u = *e.mutable_unary_models();
+    u.set_folds(3);
+    u.set_segmentation_samples(3000);
+    u.set_max_rows(600);
+    u.set_cv_rows(300);
+    u.set_min_scene_frames(2);
+    e.mutable_eval()->set_split("test");
+    return e;
+  }
+
+  static void SetUpTestSuite() {
+    dir_ = new testing_util::TempDir;
+    experiment_ = new holiscene::ExperimentConfig;
+    setup_error_ = new std::string;
+    const Status s = RunUpstream();
+    if (!s.ok()) *setup_error_ = s.ToString();
+  }
+  static void TearDownTestSuite() {
+    upstream_.reset();
+    delete experiment_;
+    delete setup_error_;
+    delete dir_;
+  }
+  void SetUp() override {
+    if (!setup_error_->empty()) FAIL() << "the upstream stages did not run: " << *setup_error_;
+  }
+
+  static Status RunUpstream() {
+    auto t0 = Clock::now();
+    holiscene::SynthConfig synth;
+    HS_RETURN_IF_ERROR(ParseTextProtoFile(kRepo + "/configs/synth/demo.pbtxt", &synth));
+    synth.set_frames(kFrames);
+    synth.set_train_frames(kTrainFrames);
+    SynthJobOptions options;
+    options.threads = 2;
+    HS_RETURN_IF_ERROR(WriteSynthDataset(synth, dir_->Sub("synth"), options).status());
+    *experiment_ = Experiment();
+    HS_ASSIGN_OR_RETURN(upstream_, ArtifactStore::Open(dir_->Sub("upstream")));
+    const StageContext context = ContextFor(*upstream_, *experiment_);
+    HS_RETURN_IF_ERROR(RunDatasetStage(*upstream_, *experiment_, "/", context.runner).status());
+    HS_RETURN_IF_ERROR(RunLayoutStage(context).status());
+    HS_RETURN_IF_ERROR(RunGtCuboidsStage(context).status());
+    HS_RETURN_IF_ERROR(RunBoundaryStages(context).status());
+    HS_RETURN_IF_ERROR(RunProposalsStage(context).status());
+    HS_RETURN_IF_ERROR(RunRankerStage(context).status());
+    HS_RETURN_IF_ERROR(RunCandidatesStage(context).status());
+    std::printf("[timing] upstream stages: %.1f s\n", SecondsSince(t0));
+    return Status::OK();
+  }
+
+  static StatusOr<std::unique_ptr<ArtifactStore>> StoreWithUpstream(const std::string& name) {
+    HS_ASSIGN_OR_RETURN(std::unique_ptr<ArtifactStore> store, ArtifactStore::Open(dir_->Sub(name)));
+    HS_RETURN_IF_ERROR(CopyStore(*upstream_, *store));
+    return store;
+  }
+
+  static testing_util::TempDir* dir_;
+  static holiscene::ExperimentConfig* experiment_;
+  static std::string* setup_error_;
+  static std::unique_ptr<ArtifactStore> upstream_;
+};
+testing_util::TempDir* UnaryStagesTest::dir_ = nullptr;
+holiscene::ExperimentConfig* UnaryStagesTest::experiment_ = nullptr;
+std::string* UnaryStagesTest::setup_error_ = nullptr;
+std::unique_ptr<ArtifactStore> UnaryStagesTest::upstream_;
+
+Status RunUnaryStages(const StageContext& context) {
+  HS_RETURN_IF_ERROR(RunSuperpixelsStage(context).status());
+  HS_RETURN_IF_ERROR(RunDescriptorStages(context).status());
+  HS_RETURN_IF_ERROR(RunUnaryModelsStage(context).status());
+  return RunFeaturesStage(context).status();
+}
+
+TEST_F(UnaryStagesTest, StagesRunCacheAndKeepTheirFoldsApart) {
+  auto store = StoreWithUpstream("chain");
+  ASSERT_TRUE(store.ok()) << store.status().ToString();
+  const StageContext context = ContextFor(**store, *experiment_);
+  auto t0 = Clock::now();
+  auto superpixels = RunSuperpixelsStage(context);
+  ASSERT_TRUE(superpixels.ok()) << superpixels.status().ToString();
+  EXPECT_EQ(superpixels->computed, kFrames);
+  auto descriptors = RunDescriptorStages(context);
+  ASSERT_TRUE(descriptors.ok()) << descriptors.status().ToString();
+  std::printf("[timing] superpixels and descriptors: %.1f s\n", SecondsSince(t0));
+  t0 = Clock::now();
+  auto models = RunUnaryModelsStage(context);
+  ASSERT_TRUE(models.ok()) << models.status().ToString();
+  std::printf("[timing] unary models: %.1f s\n", SecondsSince(t0));
+  t0 = Clock::now();
+  auto features = RunFeaturesStage(context);
+  ASSERT_TRUE(features.ok()) << features.status().ToString();
+  std::printf("[timing] features: %.1f s\n", SecondsSince(t0));
+  EXPECT_EQ(features->computed, kFrames);
+
+  // Reruns are cache hits.
+  for (auto run : {RunSuperpixelsStage, RunDescriptorStages, RunUnaryModelsStage, RunFeaturesStage}) {
+    auto again = run(context);
+    ASSERT_TRUE(again.ok()) << again.status().ToString();
+    EXPECT_TRUE(again->cache_hit);
+    EXPECT_EQ(again->computed, 0);
+  }
+
+  // Superpixels: every pixel labelled exactly once, by a label in range; every label used.
+  auto items = ListStageItems(**store, superpixels->key);
+  ASSERT_TRUE(items.ok());
+  ASSERT_EQ(items->size(), static_cast<size_t>(kFrames));
+  for (const std::string& item : *items) {
+    holiscene::FrameSuperpixels sp;
+    ASSERT_TRUE((*store)->Get(superpixels->key.ItemKey(item), &sp).ok());
+    auto labels = DecodeSuperpixels(sp, item);
+    ASSERT_TRUE(labels.ok()) << labels.status().ToString();
+    EXPECT_EQ(labels->cols, 320);
+    EXPECT_EQ(labels->rows, 240);
+    EXPECT_GE(sp.count(), 500);   // region_size 10 at 320x240: about 780
+    EXPECT_LE(sp.count(), 1000);
+    std::vector<int> pixels(sp.count(), 0);
+    for (int y = 0; y < labels->rows; ++y)
+      for (int x = 0; x < labels->cols; ++x) ++pixels[labels->at<int32_t>(y, x)];
+    int64_t total = 0;
+    for (int n : pixels) {
+      EXPECT_GT(n, 0);
+      total += n;
+    }
+    EXPECT_EQ(total, 320 * 240);
+  }
+
+  // Out of fold, by construction: a fold's model lists the frames it was trained on, and none of
+  // them is in its fold; the whole split's models saw every training frame.
+  holiscene::FoldAssignment folds;
+  ASSERT_TRUE((*store)->Get(models->key.ItemKey("@folds"), &folds).ok());
+  EXPECT_EQ(folds.fold_of_frame_size(), kTrainFrames);
+  EXPECT_EQ(folds.folds(), 3);
+  auto model_items = ListStageItems(**store, models->key);
+  ASSERT_TRUE(model_items.ok());
+  int fold_models = 0;
+  for (const std::string& item : *model_items) {
+    SCOPED_TRACE(item);
+    holiscene::UnaryModel m;
+    ASSERT_TRUE((*store)->Get(models->key.ItemKey(item), &m).ok());
+    if (m.fold() < 0) {
+      EXPECT_EQ(m.frames_size(), kTrainFrames);
+      continue;
+    }
+    ++fold_models;
+    EXPECT_GT(m.frames_size(), 0);
+    for (const std::string& f : m.frames()) {
+      ASSERT_TRUE(folds.fold_of_frame().contains(f)) << f << " is not a training frame";
+      EXPECT_NE(folds.fold_of_frame().at(f), m.fold()) << f << " is in the model's own fold";
+    }
+    EXPECT_EQ(m.frames_size() + [&] {
+      int n = 0;
+      for (const auto& [f, k] : folds.fold_of_frame()) n += k == m.fold();
+      return n;
+    }(), kTrainFrames);
+  }
+  EXPECT_GT(fold_models, 3 * 2);  // segmentation, rankers and more, per fold
+
+  // The features of each frame are the scores of its own fold's models, read back from the store.
+  auto scorer = UnaryScorer::Load(**store, models->key);
+  ASSERT_TRUE(scorer.ok()) << scorer.status().ToString();
+  auto feature_items = ListStageItems(**store, features->key);
+  ASSERT_TRUE(feature_items.ok());
+  int checked = 0, train_frames = 0;
+  for (const std::string& item : *feature_items) {
+    holiscene::FrameUnaries fu;
+    ASSERT_TRUE((*store)->Get(features->key.ItemKey(item), &fu).ok());
+    const int fold = (*scorer)->FoldOf(item);
+    EXPECT_EQ(fold >= 0, fu.split() == "train") << item;
+    train_frames += fold >= 0;
+    EXPECT_EQ(fu.scene_scores_size(), (*scorer)->num_scenes());
+    for (const auto* list : {&fu.candidates(), &fu.truth()})
+      for (const holiscene::CuboidUnaries& u : *list) {
+        ASSERT_EQ(u.segmentation_size(), (*scorer)->num_objects() + 1);
+        ASSERT_EQ(u.geometry_size(), (*scorer)->num_objects());
+        double sum = 0;
+        for (float p : u.segmentation()) {
+          EXPECT_GE(p, 0.0f);
+          sum += p;
+        }
+        // The hull average of probabilities sums to 1 (0 for a box out of view).
+        EXPECT_TRUE(std::abs(sum - 1.0) < 1e-4 || sum == 0.0) << sum;
+        GeometryFeatures g;
+        ASSERT_EQ(u.geometry_features_size(), kNumGeometryFeatures);
+        for (int i = 0; i < kNumGeometryFeatures; ++i) g[i] = u.geometry_features(i);
+        // Stored as float: recompute from the stored (float) features, so compare loosely.
+        const std::vector<float> again = (*scorer)->GeometryScores(fold, g);
+        for (int l = 0; l < (*scorer)->num_objects(); ++l)
+          EXPECT_NEAR(again[l], u.geometry(l), 1e-3 * (1 + std::abs(again[l])));
+        ++checked;
+      }
+  }
+  EXPECT_EQ(train_frames, kTrainFrames);
+  EXPECT_GT(checked, kFrames);
+
+  // The evaluation's figures are fractions.
+  auto e = EvaluateUnaries(context);
+  ASSERT_TRUE(e.ok()) << e.status().ToString();
+  EXPECT_EQ(e->frames, kFrames - kTrainFrames);
+  EXPECT_GT(e->objects, 0);
+  for (double v : {e->accuracy.segmentation, e->accuracy.geometry, e->accuracy.seg_geo,
+                   e->scene_accuracy, e->superpixel_pixel_accuracy}) {
+    EXPECT_GE(v, 0.0);
+    EXPECT_LE(v, 1.0);
+  }
+  // Far better than chance (1 / 25 classes) on these easy frames.
+  EXPECT_GT(e->superpixel_pixel_accuracy, 0.3);
+  EXPECT_GT(e->combination_rows, 0);
+  std::printf("[figures] pixel accuracy %.3f; objects: segmentation %.3f, geometry %.3f, both %.3f; "
+              "scene %.3f\n", e->superpixel_pixel_accuracy, e->accuracy.segmentation,
+              e->accuracy.geometry, e->accuracy.seg_geo, e->scene_accuracy);
+}
+
+TEST_F(UnaryStagesTest, ModelsAreIdenticalTwiceAndWithOneOrTwoThreads) {
+  std::vector<std::vector<std::pair<std::string, std::string>>> runs;
+  for (int threads : {1, 2}) {
+    auto store = StoreWithUpstream("threads-" + std::to_string(threads));
+    ASSERT_TRUE(store.ok()) << store.status().ToString();
+    const StageContext context = ContextFor(**store, *experiment_, threads);
+    const Status s = RunUnaryStages(context);
+    ASSERT_TRUE(s.ok()) << s.ToString();
+    // Every unary stage's values (manifests hold timings: left out).
+    std::vector<std::pair<std::string, std::string>> values;
+    for (const char* stage : {"superpixels/", "descriptors/", "descriptor-model/", "unary-models/", "features/"})
+      for (auto& kv : Values(**store, stage))
+        if (kv.first.find("@manifest") == std::string::npos) values.push_back(std::move(kv));
+    runs.push_back(std::move(values));
+  }
+  ASSERT_EQ(runs[0].size(), runs[1].size());
+  EXPECT_GT(runs[0].size(), static_cast<size_t>(4 * kFrames));
+  for (size_t i = 0; i < runs[0].size(); ++i) {
+    EXPECT_EQ(runs[0][i].first, runs[1][i].first);
+    EXPECT_TRUE(runs[0][i].second == runs[1][i].second) << runs[0][i].first << " differs";
+  }
+}
+
+TEST_F(UnaryStagesTest, BadConfigFailsNamingTheFieldAndWritesNothing) {
+  auto store = StoreWithUpstream("bad");
+  ASSERT_TRUE(store.ok()) << store.status().ToString();
+  {
+    holiscene::ExperimentConfig e = *experiment_;
+    e.mutable_superpixels()->set_region_size(0);
+    const StageContext context = ContextFor(**store, e);
+    auto run = RunSuperpixelsStage(context);
+    ASSERT_FALSE(run.ok());
+    EXPECT_TRUE(run.status().IsInvalidArgument()) << run.status().ToString();
+    EXPECT_NE(run.status().message().find("superpixels"), std::string::npos);
+    EXPECT_NE(run.status().message().find("region_size"), std::string::npos);
+    EXPECT_TRUE(Values(**store, "superpixels/").empty());
+  }
+  const StageContext good = ContextFor(**store, *experiment_);
+  ASSERT_TRUE(RunSuperpixelsStage(good).ok());
+  ASSERT_TRUE(RunDescriptorStages(good).ok());
+  {
+    holiscene::ExperimentConfig e = *experiment_;
+    e.mutable_unary_models()->add_geometry_c_values(-1);
+    const StageContext context = ContextFor(**store, e);
+    auto run = RunUnaryModelsStage(context);
+    ASSERT_FALSE(run.ok());
+    EXPECT_TRUE(run.status().IsInvalidArgument()) << run.status().ToString();
+    EXPECT_NE(run.status().message().find("unary_models.geometry_c_values[0]"), std::string::npos)
+        << run.status().message();
+    EXPECT_TRUE(Values(**store, "unary-models/").empty());
+  }
+  ASSERT_TRUE(RunUnaryModelsStage(good).ok());
+  {
+    holiscene::ExperimentConfig e = *experiment_;
+    e.mutable_features()->set_match_iou(1.5);
+    const StageContext context = ContextFor(**store, e);
+    auto run = RunFeaturesStage(context);
+    ASSERT_FALSE(run.ok());
+    EXPECT_NE(run.status().message().find("features.match_iou"), std::string::npos)
+        << run.status().message();
+    EXPECT_TRUE(Values(**store, "features/").empty());
+  }
+}
+
+}  // namespace
+}  // namespace hs
