@@ -125,8 +125,7 @@ void Run(benchmark::State& state, int stride) {
   state.counters["pool_ms"] = t.pool_ms / n;
   state.counters["stats_ms"] = t.stats_ms / n;
   for (int i = 0; i < hs::kNumKdesTypes; ++i) {
-    state.counters[std::string(hs::KdesTypeName(hs::kAllKdesTypes[i])) + "_ms"] =
-        t.type_ms[i] / n;
+    state.counters[std::string(hs::KdesTypeName(hs::kAllKdesTypes[i])) + "_ms"] = t.type_ms[i] / n;
   }
   state.counters["dims"] = warm->dims;
   state.counters["superpixels"] = count;
@@ -134,7 +133,7 @@ void Run(benchmark::State& state, int stride) {
       hs::MakeKdesPatchGrid(Frame().rgb.cols, Frame().rgb.rows, model.patch_side(), stride).size();
 }
 
-// The defaults (stride 4).
+// The defaults.
 void BM_KdesSuperpixelFeatures(benchmark::State& state) { Run(state, hs::KdesOptions{}.stride); }
 BENCHMARK(BM_KdesSuperpixelFeatures)->Unit(benchmark::kMillisecond)->MinTime(3.0);
 

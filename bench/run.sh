@@ -65,5 +65,17 @@ timed "hs-train-ranker (per training frame)" "$frames" 0 \
   "$bin/hs-train-ranker" --experiment "$exp" --cache "$cache" -q
 timed "hs-extract candidates (score, NMS, top 50)" "$frames" 0 \
   "$bin/hs-extract" candidates --experiment "$exp" --cache "$cache" --threads 1 -q
+timed "hs-extract superpixels" "$frames" 0 \
+  "$bin/hs-extract" superpixels --experiment "$exp" --cache "$cache" --threads 1 -q
+timed "hs-extract descriptors (model + per frame)" "$frames" 0 \
+  "$bin/hs-extract" descriptors --experiment "$exp" --cache "$cache" --threads 1
+grep -o 'descriptor-model: learned.*' "$tmp/stderr" | sed 's/^/  /'
+grep -o 'descriptors: per frame.*' "$tmp/stderr" | sed 's/^/  /'
+timed "hs-train-svm (every unary model, 2 cores)" "$frames" 0,1 \
+  "$bin/hs-train-svm" --experiment "$exp" --cache "$cache" --threads 2 -q
+tail -n 1 "$tmp/stdout" | sed 's/^/  /'
+timed "hs-extract features" "$frames" 0 \
+  "$bin/hs-extract" features --experiment "$exp" --cache "$cache" --threads 1
+grep -o 'features: per frame.*' "$tmp/stderr" | sed 's/^/  /'
 timed "hs-extract layout (second run: cache hit)" "$frames" 0 \
   "$bin/hs-extract" layout --experiment "$exp" --cache "$cache" --threads 1 -q

@@ -28,12 +28,27 @@ int main(int argc, char** argv) {
   int threads = -1;
   app.add_option("--experiment", experiment_path, "experiment.pbtxt")->required();
   app.add_option("--threads", threads, "models trained at once (default: runtime.threads, 0 = all cores)");
+  int compare = 0;
+  app.add_option("--compare-learners", compare,
+                 "instead of training: measure liblinear against libsvm for the superpixel "
+                 "classifier on this many rows (train on folds 1.., test on fold 0)");
   CLI11_PARSE(app, argc, argv);
   hs::InitLogging(flags.verbosity);
 
   auto session = hs::cmd::OpenExperiment(app, flags, experiment_path, /*create=*/true, threads);
   if (!session.ok()) return hs::cmd::Report(kProgram, session.status());
   const hs::StageContext& context = (*session)->context;
+  if (compare > 0) {
+    auto c = hs::CompareSegmentationLearners(context, compare);
+    if (!c.ok()) return hs::cmd::Report(kProgram, c.status());
+    std::printf("superpixel classifier, %d training and %d test rows of %d features:\n",
+                c->train_rows, c->test_rows, c->dims);
+    std::printf("  liblinear (linear, %s): trained in %.2f s, accuracy %.4f, %.4f ms a row\n",
+                context.experiment->unary_models().segmentation_solver().c_str(), c->liblinear_seconds, c->liblinear_accuracy, c->liblinear_predict_ms_per_row);
+    std::printf("  libsvm (RBF C-SVC):       trained in %.2f s, accuracy %.4f, %.4f ms a row\n",
+                c->libsvm_seconds, c->libsvm_accuracy, c->libsvm_predict_ms_per_row);
+    return 0;
+  }
   auto summary = hs::RunUnaryModelsStage(context);
   if (!summary.ok()) return hs::cmd::Report(kProgram, summary.status());
   hs::cmd::PrintStageSummary(*summary, "models");

@@ -23,7 +23,6 @@ namespace hs {
 namespace {
 
 using MatrixRf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-using MatrixRd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 using MapRf = Eigen::Map<MatrixRf>;
 using ConstMapRf = Eigen::Map<const MatrixRf>;
 using MapVf = Eigen::Map<Eigen::VectorXf>;
@@ -35,10 +34,9 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr int kLbpPatterns = 256;
 // The region statistics' names (kernel_descriptors.h documents them).
 constexpr std::array<std::string_view, kNumKdesRegionStats> kRegionStatNames = {
-    "area_fraction", "centroid_x",  "centroid_y", "x_min",
-    "x_max",         "y_min",       "y_max",      "depth_mean",
-    "depth_std",     "missing_depth_fraction",    "height_mean",
-    "height_min",    "height_max",  "normal_up_mean", "normal_up_std"};
+    "area_fraction", "centroid_x", "centroid_y", "x_min",          "x_max",
+    "y_min",         "y_max",      "depth_mean", "depth_std",      "missing_depth_fraction",
+    "height_mean",   "height_min", "height_max", "normal_up_mean", "normal_up_std"};
 
 std::string Num(double value) {
   char buffer[32];
@@ -184,7 +182,8 @@ std::vector<float> PositionKernel1d(int position_side, double gamma, int side) {
     const double x = (j + 0.5) / position_side;
     for (int d = 0; d < side; ++d) {
       const double z = (d + 0.5) / side;
-      g[static_cast<size_t>(j) * side + d] = static_cast<float>(std::exp(-gamma * (z - x) * (z - x)));
+      g[static_cast<size_t>(j) * side + d] =
+          static_cast<float>(std::exp(-gamma * (z - x) * (z - x)));
     }
   }
   return g;
@@ -251,8 +250,7 @@ Status CheckTypeOptions(KdesType type, const KdesTypeOptions& o) {
                                    " is not in (0, 1e6]");
   }
   if (o.position_side < 1 || o.position_side > 8) {
-    return Status::InvalidArgument("position_side: " + Int(o.position_side) +
-                                   " is not in [1, 8]");
+    return Status::InvalidArgument("position_side: " + Int(o.position_side) + " is not in [1, 8]");
   }
   if (!(std::isfinite(o.position_gamma) && o.position_gamma > 0.0 && o.position_gamma <= 1e6)) {
     return Status::InvalidArgument("position_gamma: " + Num(o.position_gamma) +
@@ -260,21 +258,18 @@ Status CheckTypeOptions(KdesType type, const KdesTypeOptions& o) {
   }
   if (UsesWeightFloor(type) &&
       !(std::isfinite(o.weight_floor) && o.weight_floor > 0.0 && o.weight_floor <= 1e6)) {
-    return Status::InvalidArgument("weight_floor: " + Num(o.weight_floor) +
-                                   " is not in (0, 1e6]");
+    return Status::InvalidArgument("weight_floor: " + Num(o.weight_floor) + " is not in (0, 1e6]");
   }
   const int finite_dims =
       o.position_side * o.position_side * AttributeColumns(type, o.attribute_size);
   if (o.projected_dims < 1 || o.projected_dims > finite_dims) {
-    return Status::InvalidArgument("projected_dims: " + Int(o.projected_dims) +
-                                   " is not in [1, " + Int(finite_dims) +
-                                   "] (the finite map's length)");
+    return Status::InvalidArgument("projected_dims: " + Int(o.projected_dims) + " is not in [1, " +
+                                   Int(finite_dims) + "] (the finite map's length)");
   }
   if (o.rff_dims < 1 || o.rff_dims > 4096) {
     return Status::InvalidArgument("rff_dims: " + Int(o.rff_dims) + " is not in [1, 4096]");
   }
-  if (!(std::isfinite(o.rff_gamma_scale) && o.rff_gamma_scale > 0.0 &&
-        o.rff_gamma_scale <= 1e6)) {
+  if (!(std::isfinite(o.rff_gamma_scale) && o.rff_gamma_scale > 0.0 && o.rff_gamma_scale <= 1e6)) {
     return Status::InvalidArgument("rff_gamma_scale: " + Num(o.rff_gamma_scale) +
                                    " is not in (0, 1e6]");
   }
@@ -309,29 +304,33 @@ Status CheckFrame(const KdesFrame& frame, int patch_side) {
   }
   HS_RETURN_IF_ERROR(ValidateIntrinsics(frame.camera).WithContext("camera"));
   if (frame.camera.width != size.width || frame.camera.height != size.height) {
-    return Status::InvalidArgument(
-        "camera: size " + Int(frame.camera.width) + "x" + Int(frame.camera.height) +
-        " differs from the images' " + size_text(size));
+    return Status::InvalidArgument("camera: size " + Int(frame.camera.width) + "x" +
+                                   Int(frame.camera.height) + " differs from the images' " +
+                                   size_text(size));
   }
   const Eigen::Matrix3d& r = frame.room_from_camera;
-  if (!r.allFinite() || (r * r.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() >
-                            1e-3 ||
+  if (!r.allFinite() ||
+      (r * r.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-3 ||
       r.determinant() <= 0.0) {
     return Status::InvalidArgument("room_from_camera: not a rotation");
   }
   if (!std::isfinite(frame.floor_height)) {
-    return Status::InvalidArgument("floor_height: " + Num(frame.floor_height) +
-                                   " is not finite");
+    return Status::InvalidArgument("floor_height: " + Num(frame.floor_height) + " is not finite");
   }
   if (size.width < patch_side || size.height < patch_side) {
-    return Status::InvalidArgument("rgb: size " + size_text(size) +
-                                   " is smaller than one patch (" + Int(patch_side) + " px)");
+    return Status::InvalidArgument("rgb: size " + size_text(size) + " is smaller than one patch (" +
+                                   Int(patch_side) + " px)");
   }
   return Status::OK();
 }
 
 Status CheckLabels(const cv::Mat& labels, int count, const cv::Size& size) {
   if (count < 1) return Status::InvalidArgument("count: " + Int(count) + " is < 1");
+  if (static_cast<int64_t>(count) > static_cast<int64_t>(size.width) * size.height) {
+    return Status::InvalidArgument("count: " + Int(count) + " exceeds the frame's " +
+                                   Int(static_cast<int64_t>(size.width) * size.height) +
+                                   " pixels");
+  }
   if (labels.empty()) return Status::InvalidArgument("labels: empty");
   if (labels.type() != CV_32SC1) return Status::InvalidArgument("labels: must be CV_32SC1");
   if (labels.size() != size) {
@@ -364,13 +363,13 @@ struct PreparedType {
   int rff_dims = 0;
   float attribute_gamma = 0;
   float weight_floor = 0;
-  const float* basis = nullptr;       // attribute_size x attribute_dim
-  const float* table = nullptr;       // LBP: 256 x attribute_size
-  const float* projection = nullptr;  // projected_dims x finite_dims
-  const float* offset = nullptr;      // projected_dims
+  const float* basis = nullptr;        // attribute_size x attribute_dim
+  const float* table = nullptr;        // LBP: 256 x attribute_size
+  const float* projection = nullptr;   // projected_dims x finite_dims
+  const float* offset = nullptr;       // projected_dims
   const float* rff_weights = nullptr;  // rff_dims x projected_dims
   const float* rff_phases = nullptr;   // rff_dims
-  std::vector<float> position_1d;     // position_side x patch_side
+  std::vector<float> position_1d;      // position_side x patch_side
 };
 
 bool AllFinite(const google::protobuf::RepeatedField<float>& values) {
@@ -417,13 +416,13 @@ Status PrepareType(const holiscene::KdesTypeModel& t, int patch_side, bool with_
     if (levels < 2 || levels > 8 || levels * levels * levels != p.attribute_size ||
         !std::equal(t.attribute_basis().begin(), t.attribute_basis().end(),
                     AttributeBasis(p.type, levels).begin())) {
-      return Status::InvalidArgument("attribute_basis: not a levels^3 grid on [0, 1]^3 with "
-                                     "levels in [2, 8]");
+      return Status::InvalidArgument(
+          "attribute_basis: not a levels^3 grid on [0, 1]^3 with "
+          "levels in [2, 8]");
     }
   }
   if (!(std::isfinite(t.attribute_gamma()) && t.attribute_gamma() > 0.0)) {
-    return Status::InvalidArgument("attribute_gamma: " + Num(t.attribute_gamma()) +
-                                   " is not > 0");
+    return Status::InvalidArgument("attribute_gamma: " + Num(t.attribute_gamma()) + " is not > 0");
   }
   p.attribute_gamma = static_cast<float>(t.attribute_gamma());
   const int table_size = p.type == KdesType::kLbp ? kLbpPatterns * p.attribute_size : 0;
@@ -449,9 +448,8 @@ Status PrepareType(const holiscene::KdesTypeModel& t, int patch_side, bool with_
                                      " is not in [1, " + Int(p.finite_dims) + "]");
     }
     if (t.projection_size() != p.projected_dims * p.finite_dims || !AllFinite(t.projection())) {
-      return Status::InvalidArgument("projection: " + Int(t.projection_size()) +
-                                     " values, not " + Int(p.projected_dims * p.finite_dims) +
-                                     " finite ones");
+      return Status::InvalidArgument("projection: " + Int(t.projection_size()) + " values, not " +
+                                     Int(p.projected_dims * p.finite_dims) + " finite ones");
     }
     if (t.projection_offset_size() != p.projected_dims || !AllFinite(t.projection_offset())) {
       return Status::InvalidArgument("projection_offset: " + Int(t.projection_offset_size()) +
@@ -467,13 +465,12 @@ Status PrepareType(const holiscene::KdesTypeModel& t, int patch_side, bool with_
       return Status::InvalidArgument("rff_gamma: " + Num(t.rff_gamma()) + " is not > 0");
     }
     if (t.rff_weights_size() != p.rff_dims * p.projected_dims || !AllFinite(t.rff_weights())) {
-      return Status::InvalidArgument("rff_weights: " + Int(t.rff_weights_size()) +
-                                     " values, not " + Int(p.rff_dims * p.projected_dims) +
-                                     " finite ones");
+      return Status::InvalidArgument("rff_weights: " + Int(t.rff_weights_size()) + " values, not " +
+                                     Int(p.rff_dims * p.projected_dims) + " finite ones");
     }
     if (t.rff_phases_size() != p.rff_dims || !AllFinite(t.rff_phases())) {
-      return Status::InvalidArgument("rff_phases: " + Int(t.rff_phases_size()) +
-                                     " values, not " + Int(p.rff_dims) + " finite ones");
+      return Status::InvalidArgument("rff_phases: " + Int(t.rff_phases_size()) + " values, not " +
+                                     Int(p.rff_dims) + " finite ones");
     }
     p.rff_weights = t.rff_weights().data();
     p.rff_phases = t.rff_phases().data();
@@ -489,8 +486,7 @@ Status PrepareModel(const holiscene::KernelDescriptorModel& model, bool with_pro
                                    Int(kModelVersion));
   }
   if (model.patch_side() < 2 || model.patch_side() > 64) {
-    return Status::InvalidArgument("patch_side: " + Int(model.patch_side()) +
-                                   " is not in [2, 64]");
+    return Status::InvalidArgument("patch_side: " + Int(model.patch_side()) + " is not in [2, 64]");
   }
   if (model.stride() < 1 || model.stride() > model.patch_side()) {
     return Status::InvalidArgument("stride: " + Int(model.stride()) + " is not in [1, " +
@@ -504,8 +500,8 @@ Status PrepareModel(const holiscene::KernelDescriptorModel& model, bool with_pro
     HS_RETURN_IF_ERROR(PrepareType(model.types(i), model.patch_side(), with_projection, &p)
                            .WithContext("types[" + Int(i) + "]"));
     if (seen[TypeIndex(p.type)]) {
-      return Status::InvalidArgument("types[" + Int(i) + "].type: " +
-                                     std::string(KdesTypeName(p.type)) + " appears twice");
+      return Status::InvalidArgument(
+          "types[" + Int(i) + "].type: " + std::string(KdesTypeName(p.type)) + " appears twice");
     }
     seen[TypeIndex(p.type)] = true;
     types->push_back(std::move(p));
@@ -534,8 +530,8 @@ struct Scratch {
   Buffer<float> grey, gx, gy, dgx, dgy, depth, zu, zv, normals, lbp_weight, weight, unit;
   Buffer<uint8_t> depth_valid, normal_valid, lbp_pattern, erode_tmp;
   // Per type.
-  Buffer<float> attribute_row, channel_rows, vertical, transposed, finite, projected, features,
-      norms, column_sums, position_2d, patch_delta, chunk, chunk_out;
+  Buffer<float> attribute_rows, channel_rows, colour_pair, vertical, transposed, horizontal, finite,
+      projected, features, norms, column_sums, position_2d, patch_delta, chunk, chunk_out;
   Buffer<uint8_t> chunk_missing;
   // Pooling and statistics.
   Buffer<int> patch_label, patch_count;
@@ -579,9 +575,9 @@ struct Planes {
   const float* gy = nullptr;
   const float* dgx = nullptr;
   const float* dgy = nullptr;
-  const float* depth = nullptr;         // 0 where missing
+  const float* depth = nullptr;  // 0 where missing
   const uint8_t* depth_valid = nullptr;
-  const float* normals = nullptr;       // 3 planes (x, y, z), heading frame, unit (0 where invalid)
+  const float* normals = nullptr;  // 3 planes (x, y, z), heading frame, unit (0 where invalid)
   const uint8_t* normal_valid = nullptr;
   const uint8_t* lbp_pattern = nullptr;
   const float* lbp_weight = nullptr;
@@ -696,9 +692,9 @@ void ComputePlanes(const KdesFrame& frame, const Needs& needs, Scratch& s, Plane
         }
         const float du = zu_row[x];
         const float dv = zv_row[x];
-        const Eigen::Vector3f nc(fx * du, fy * dv,
-                                 -(depth[i] + (static_cast<float>(x) - cx) * du +
-                                   (static_cast<float>(y) - cy) * dv));
+        const Eigen::Vector3f nc(
+            fx * du, fy * dv,
+            -(depth[i] + (static_cast<float>(x) - cx) * du + (static_cast<float>(y) - cy) * dv));
         const float len = nc.norm();
         if (!(len > 0.0f) || !std::isfinite(len)) {
           nvalid[i] = 0;
@@ -726,7 +722,7 @@ void ComputePlanes(const KdesFrame& frame, const Needs& needs, Scratch& s, Plane
       const float* down_row = g + static_cast<size_t>(y + 1) * w;
       for (int x = 1; x + 1 < w; ++x) {
         const float c = row[x];
-        const float v[8] = {up_row[x - 1],   up_row[x],   up_row[x + 1], row[x + 1],
+        const float v[8] = {up_row[x - 1],   up_row[x],   up_row[x + 1],   row[x + 1],
                             down_row[x + 1], down_row[x], down_row[x - 1], row[x - 1]};
         int bits = 0;
         float sum = c;
@@ -751,12 +747,12 @@ void ComputePlanes(const KdesFrame& frame, const Needs& needs, Scratch& s, Plane
 // ---------------------------------------------------------------------------------------------
 // Finite kernel maps.
 //
-// The attribute maps are streamed row by row: each image row's attribute rows (`width` values
-// per attribute column, weight included) are computed once, by vectorised array expressions,
-// and added into the vertical position pass of the ceil(p / stride) patch rows whose window
-// holds that row; when a patch row's window is complete its vertical pass is transposed to
-// pixel-major and the horizontal pass at the patch columns writes its rows of F. Only a few
-// rows of attributes and accumulators are live (L2-sized) whatever the image size.
+// The attribute maps are computed row by row: each image row's attribute rows (`width` values
+// per attribute column, weight included) once, by vectorised array expressions, into a ring of
+// the last patch_side rows. At each patch row the vertical position pass sums the ring's rows
+// (in L1-sized pieces), its result is transposed to pixel-major, and the horizontal pass at the
+// patch columns writes that row of patches into F. Only a few rows of attributes are live
+// (L2-sized), whatever the image size.
 
 using ArrayMapf = Eigen::Map<Eigen::ArrayXf>;
 using ConstArrayMapf = Eigen::Map<const Eigen::ArrayXf>;
@@ -812,10 +808,11 @@ void AttributeRow(const AttributeSource& src, int y, Scratch& s, float* out) {
         for (int x = 0; x < w; ++x) row[x] = lut[rgb[3 * x + ch]];
       }
     }
+    ArrayMapf rg(s.colour_pair.Get(w), w);
     for (int r = 0; r < levels; ++r) {
       for (int g = 0; g < levels; ++g) {
-        const Eigen::ArrayXf rg = ConstArrayMapf(channel + static_cast<size_t>(r) * w, w) *
-                                  ConstArrayMapf(channel + static_cast<size_t>(levels + g) * w, w);
+        rg = ConstArrayMapf(channel + static_cast<size_t>(r) * w, w) *
+             ConstArrayMapf(channel + static_cast<size_t>(levels + g) * w, w);
         for (int b = 0; b < levels; ++b) {
           ArrayMapf(out + static_cast<size_t>((r * levels + g) * levels + b) * w, w) =
               rg * ConstArrayMapf(channel + static_cast<size_t>(2 * levels + b) * w, w);
@@ -832,8 +829,24 @@ void AttributeRow(const AttributeSource& src, int y, Scratch& s, float* out) {
   }
 }
 
-// F[patch] (finite_dims) = sum over the patch of g[py][dy] g[px][dx] A_c(pixel), streamed
-// (see above).
+// dst (cols x rows) = src (rows x cols)^T, both row-major, in 8x8 tiles (a plain strided copy
+// misses the cache on every read once a row is a few hundred floats long).
+void TransposeTiled(const float* src, int rows, int cols, float* dst) {
+  constexpr int kTile = 8;
+  for (int r0 = 0; r0 < rows; r0 += kTile) {
+    const int r1 = std::min(r0 + kTile, rows);
+    for (int c0 = 0; c0 < cols; c0 += kTile) {
+      const int c1 = std::min(c0 + kTile, cols);
+      for (int c = c0; c < c1; ++c) {
+        for (int r = r0; r < r1; ++r) {
+          dst[static_cast<size_t>(c) * rows + r] = src[static_cast<size_t>(r) * cols + c];
+        }
+      }
+    }
+  }
+}
+
+// F[patch] (finite_dims) = sum over the patch of g[py][dy] g[px][dx] A_c(pixel) (see above).
 void PoolAttributeRows(const AttributeSource& src, const KdesPatchGrid& grid, Scratch& s,
                        float* finite) {
   const PreparedType& t = *src.type;
@@ -841,56 +854,62 @@ void PoolAttributeRows(const AttributeSource& src, const KdesPatchGrid& grid, Sc
   const int na = t.attribute_size;
   const int ps = t.position_side;
   const int p = grid.side;
-  const int slots = (p + grid.stride - 1) / grid.stride;  // patch rows sharing an image row
-  const size_t block = static_cast<size_t>(na) * w;       // one position row, all columns
+  const size_t block = static_cast<size_t>(na) * w;  // one image row's attribute rows
   const float* g = t.position_1d.data();
-  float* accumulators = s.vertical.Get(static_cast<size_t>(slots) * ps * block);
-  float* row = s.attribute_row.Get(block);
+  // The attribute rows of the last p image rows, image row y in slot y % p.
+  float* ring = s.attribute_rows.Get(static_cast<size_t>(p) * block);
+  float* vertical = s.vertical.Get(static_cast<size_t>(ps) * block);
   float* transposed = s.transposed.Get(static_cast<size_t>(ps) * block);
+  float* horizontal = s.horizontal.Get(static_cast<size_t>(grid.cols) * na);
   using StridedMap = Eigen::Map<MatrixRf, 0, Eigen::OuterStride<>>;
   using ConstStridedMap = Eigen::Map<const MatrixRf, 0, Eigen::OuterStride<>>;
-  const ConstMapVf row_vector(row, static_cast<Eigen::Index>(block));
-  const int y_end = grid.origin_y + (grid.rows - 1) * grid.stride + p;
-  for (int y = grid.origin_y; y < y_end; ++y) {
-    AttributeRow(src, y, s, row);
-    const int rel = y - grid.origin_y;
-    const int j_first = rel - p + 1 <= 0 ? 0 : (rel - p + 1 + grid.stride - 1) / grid.stride;
-    const int j_last = std::min(grid.rows - 1, rel / grid.stride);
-    for (int j = j_first; j <= j_last; ++j) {
-      const int dy = rel - j * grid.stride;
-      float* acc = accumulators + static_cast<size_t>(j % slots) * ps * block;
-      for (int py = 0; py < ps; ++py) {
-        MapVf v(acc + py * block, static_cast<Eigen::Index>(block));
-        if (dy == 0) {
-          v = g[py * p] * row_vector;
-        } else {
-          v += g[py * p + dy] * row_vector;
-        }
-      }
-      if (dy != p - 1) continue;
-      // Patch row j is complete: na x w -> w x na, then the horizontal pass for all its
-      // patches at once: position (py, px) of every patch (rows of F, finite_dims apart) +=
-      // g[px][dx] * the transposed row at x0 + dx (stride * na apart).
-      for (int py = 0; py < ps; ++py) {
-        MapRf(transposed + py * block, w, na) = ConstMapRf(acc + py * block, na, w).transpose();
-      }
-      float* out_first = finite + static_cast<size_t>(j) * grid.cols * t.finite_dims;
-      for (int py = 0; py < ps; ++py) {
-        for (int px = 0; px < ps; ++px) {
-          StridedMap out(out_first + static_cast<size_t>(py * ps + px) * na, grid.cols, na,
-                         Eigen::OuterStride<>(t.finite_dims));
-          const float* gx = g + px * p;
-          for (int dx = 0; dx < p; ++dx) {
-            const ConstStridedMap in(
-                transposed + py * block + static_cast<size_t>(grid.origin_x + dx) * na,
-                grid.cols, na, Eigen::OuterStride<>(static_cast<Eigen::Index>(grid.stride) * na));
-            if (dx == 0) {
-              out = gx[0] * in;
-            } else {
-              out += gx[dx] * in;
-            }
+  // Vertical sums in pieces of kPiece values, so that the ps partial sums stay in L1 while the
+  // p input rows stream past once.
+  constexpr size_t kPiece = 1024;
+  int next_row = grid.origin_y;  // the first image row not yet in the ring
+  for (int j = 0; j < grid.rows; ++j) {
+    const int y0 = grid.origin_y + j * grid.stride;
+    for (; next_row < y0 + p; ++next_row) {
+      AttributeRow(src, next_row, s, ring + static_cast<size_t>(next_row % p) * block);
+    }
+    for (size_t start = 0; start < block; start += kPiece) {
+      const Eigen::Index len = static_cast<Eigen::Index>(std::min(kPiece, block - start));
+      for (int dy = 0; dy < p; ++dy) {
+        const ConstMapVf in(ring + static_cast<size_t>((y0 + dy) % p) * block + start, len);
+        for (int py = 0; py < ps; ++py) {
+          MapVf v(vertical + py * block + start, len);
+          if (dy == 0) {
+            v = g[py * p] * in;
+          } else {
+            v += g[py * p + dy] * in;
           }
         }
+      }
+    }
+    // na x w -> w x na, then the horizontal pass for all the row's patches at once: position
+    // (py, px) of every patch (rows of F, finite_dims apart) is the sum over dx of g[px][dx]
+    // times the transposed row at x0 + dx (stride * na apart), summed in a contiguous cols x na
+    // buffer (L1-sized) and written into F once.
+    for (int py = 0; py < ps; ++py) {
+      TransposeTiled(vertical + py * block, na, w, transposed + py * block);
+    }
+    float* out_first = finite + static_cast<size_t>(j) * grid.cols * t.finite_dims;
+    MapRf sum(horizontal, grid.cols, na);
+    for (int py = 0; py < ps; ++py) {
+      for (int px = 0; px < ps; ++px) {
+        const float* gx = g + px * p;
+        for (int dx = 0; dx < p; ++dx) {
+          const ConstStridedMap in(
+              transposed + py * block + static_cast<size_t>(grid.origin_x + dx) * na, grid.cols, na,
+              Eigen::OuterStride<>(static_cast<Eigen::Index>(grid.stride) * na));
+          if (dx == 0) {
+            sum = gx[0] * in;
+          } else {
+            sum += gx[dx] * in;
+          }
+        }
+        StridedMap(out_first + static_cast<size_t>(py * ps + px) * na, grid.cols, na,
+                   Eigen::OuterStride<>(t.finite_dims)) = sum;
       }
     }
   }
@@ -1042,10 +1061,9 @@ void FiniteMaps(const PreparedType& t, const Planes& planes, const KdesFrame& fr
       float* unit = s.unit.Get(2 * n);
       ArrayMapf ux(unit, en), uy(unit + n, en);
       weight = (gx.square() + gy.square()).sqrt();
-      // 1 / max(m, tiny) keeps m = 0 finite: u = 0 there, and the weight is 0 anyway.
-      const Eigen::ArrayXf inv = weight.max(1e-30f).inverse();
-      ux = gx * inv;
-      uy = gy * inv;
+      // Dividing by max(m, tiny) keeps m = 0 finite: u = 0 there, and the weight is 0 anyway.
+      ux = gx / weight.max(1e-30f);
+      uy = gy / weight.max(1e-30f);
       src.weight = weight.data();
       src.units[0] = unit;
       src.units[1] = unit + n;
@@ -1158,8 +1176,7 @@ void LbpTable(const std::vector<double>& frequency, double gamma, int columns,
 }
 
 // The whitening (K_p^-1/2 (x) K_a^-1/2) of one type's finite map, L x L.
-Eigen::MatrixXd Whitening(const PreparedType& t, const holiscene::KdesTypeModel& m,
-                          double floor) {
+Eigen::MatrixXd Whitening(const PreparedType& t, const holiscene::KdesTypeModel& m, double floor) {
   const int ps = t.position_side;
   std::vector<float> positions;
   for (int jy = 0; jy < ps; ++jy) {
@@ -1241,8 +1258,8 @@ Status KdesOptions::Check() const {
     return Status::InvalidArgument("patch_side: " + Int(patch_side) + " is not in [2, 64]");
   }
   if (stride < 1 || stride > patch_side) {
-    return Status::InvalidArgument("stride: " + Int(stride) + " is not in [1, patch_side = " +
-                                   Int(patch_side) + "]");
+    return Status::InvalidArgument("stride: " + Int(stride) +
+                                   " is not in [1, patch_side = " + Int(patch_side) + "]");
   }
   bool any = false;
   for (const KdesType type : kAllKdesTypes) {
@@ -1257,8 +1274,7 @@ Status KdesOptions::Check() const {
                                    Int(training_patches_per_frame) + " is not in [1, 1000000]");
   }
   if (gamma_pairs < 1 || gamma_pairs > 1000000) {
-    return Status::InvalidArgument("gamma_pairs: " + Int(gamma_pairs) +
-                                   " is not in [1, 1000000]");
+    return Status::InvalidArgument("gamma_pairs: " + Int(gamma_pairs) + " is not in [1, 1000000]");
   }
   if (!(std::isfinite(basis_whitening_floor) && basis_whitening_floor > 0.0 &&
         basis_whitening_floor <= 1.0)) {
@@ -1360,8 +1376,8 @@ StatusOr<holiscene::KernelDescriptorModel> LearnKdesModel(std::span<const KdesFr
       }
       sample.resize(take, t.finite_dims);
       for (int i = 0; i < take; ++i) {
-        sample.row(i) = ConstMapRowf(finite + static_cast<size_t>(order[i]) * t.finite_dims,
-                                     t.finite_dims);
+        sample.row(i) =
+            ConstMapRowf(finite + static_cast<size_t>(order[i]) * t.finite_dims, t.finite_dims);
       }
       TypeAccumulator& acc = accumulators[k];
       acc.sum += sample.colwise().sum().transpose().cast<double>();
@@ -1522,8 +1538,24 @@ StatusOr<SuperpixelFeatures> ComputeSuperpixelFeatures(
 
   // Region statistics (also the centroids of superpixels without a patch centre).
   enum : int {
-    kPixels, kSumX, kSumY, kMinX, kMaxX, kMinY, kMaxY, kDepthCount, kSumZ, kSumZ2, kMissing,
-    kSumH, kMinH, kMaxH, kNormalCount, kSumUp, kSumUp2, kSums
+    kPixels,
+    kSumX,
+    kSumY,
+    kMinX,
+    kMaxX,
+    kMinY,
+    kMaxY,
+    kDepthCount,
+    kSumZ,
+    kSumZ2,
+    kMissing,
+    kSumH,
+    kMinH,
+    kMaxH,
+    kNormalCount,
+    kSumUp,
+    kSumUp2,
+    kSums
   };
   double* region = s.region.Get(static_cast<size_t>(count) * kSums);
   for (int c = 0; c < count; ++c) {
@@ -1600,7 +1632,8 @@ StatusOr<SuperpixelFeatures> ComputeSuperpixelFeatures(
     if (r[kNormalCount] > 0.0) {
       const double mean = r[kSumUp] / r[kNormalCount];
       o[13] = static_cast<float>(mean);
-      o[14] = static_cast<float>(std::sqrt(std::max(r[kSumUp2] / r[kNormalCount] - mean * mean, 0.0)));
+      o[14] =
+          static_cast<float>(std::sqrt(std::max(r[kSumUp2] / r[kNormalCount] - mean * mean, 0.0)));
     }
   }
 

@@ -40,14 +40,18 @@
 //                   central 2x2 (or 1x1) pixels; weight 1 / p^2 where the depth is valid; a
 //                   patch whose centre has no depth is all zero.
 //
-// The paper's six descriptors, as built here: gradient, colour, lbp and depth_gradient follow
-// kdes_2.0 (smaller bases, see KdesOptions); Ren et al.'s spin-image descriptor (angles and
-// distances of the neighbours' normals relative to the centre's) becomes `normal`, a
-// gravity-aligned normal histogram, which tells floor from wall from table top directly; the
-// kernel-PCA / self-similarity depth descriptor (eigenvalues of the Gram matrix of a patch's 3D
-// points) becomes `depth_shape`, a linearised stand-in: a position-binned soft histogram of the
-// depth relief around the patch centre, scale-free (in patch widths), of the same match-kernel
-// form as the other five so that it is pooled and projected like them.
+// The six types as built here: gradient, colour, lbp and depth_gradient follow kdes_2.0's
+// gradient, colour and LBP kernel descriptors (smaller bases, see KdesOptions; kdes_2.0 takes
+// gradients by derivative-of-Gaussian filters of sigma 0.8 full-resolution pixels, the 3x3
+// Sobel's smoothing is a little wider); Ren et al.'s released NYU code computes only gradient,
+// colour, depth gradient and spin images. The spin-image descriptor (angles and distances of the
+// neighbours' normals relative to the centre's) becomes `normal`, a gravity-aligned normal
+// histogram, which tells floor from wall from table top directly. No kernel-PCA /
+// self-similarity depth descriptor was found in published code (the one recalled, Bo et al.'s
+// IROS 2011 depth KPCA descriptor, takes the eigenvalues of the Gram matrix of a patch's 3D
+// points); `depth_shape` is a linearised stand-in: a position-binned soft histogram of the depth
+// relief around the patch centre, scale-free (in patch widths), of the same match-kernel form as
+// the other five so that it is pooled and projected like them.
 //
 // Normals: z_u, z_v are the 5x5 Sobel derivatives / 128 of the depth (metres per pixel); the
 // normal of the plane with those derivatives at pixel (u, v) is
@@ -69,7 +73,8 @@
 // Pooling (EMK with random Fourier features instead of a k-means codebook): per superpixel the
 // mean, over the patches whose centre pixel lies in it, of phi(y) = sqrt(2 / R) cos(Omega y + b),
 // Omega ~ N(0, 2 gamma I), b ~ U[0, 2 pi): E[phi(y) . phi(y')] = exp(-gamma |y - y'|^2). gamma =
-// rff_gamma_scale / median |y - y'|^2 over random pairs of training descriptors. A superpixel
+// rff_gamma_scale / median |y - y'|^2 over random pairs of training descriptors (rff_gamma_scale
+// itself when that median is 0, every training descriptor alike). A superpixel
 // without a patch centre takes the patch whose centre is nearest its centroid. Mean pooling is
 // additive: merged superpixels' features are the patch-count-weighted means of theirs.
 //
@@ -77,14 +82,16 @@
 // (KdesPatchGrid); a patch's centre pixel is (x0 + p / 2, y0 + p / 2) (the lower right of the
 // four central pixels for even p).
 //
-// Arithmetic is float32 in Eigen matrix products over all patches at once (single-threaded, a
-// fixed order): the same model and frame give bit-identical features. LearnKdesModel draws from
+// Arithmetic is float32 (single-threaded, in a fixed order): attribute maps by vectorised array
+// expressions a row at a time, position pooling as separable strided sums (k_p factors into
+// its x and y parts), projection and random features as two matrix products over all patches
+// at once; the same model and frame give bit-identical features. LearnKdesModel draws from
 // hs::FrameRng(seed, ...) per frame and type, so a model depends only on the seed, the frames
 // and their order.
 //
 // Thread-safety: every function is reentrant. Per-pixel and per-patch scratch is thread_local
-// and reused between calls (a few tens of MB per thread that ever called in, kept until the
-// thread ends); models are plain values, share them freely.
+// and reused between calls (about 20 MB per thread that ever called in at 320x240 with the
+// defaults, kept until the thread ends); models are plain values, share them freely.
 #pragma once
 
 #include <array>
@@ -105,9 +112,9 @@ namespace hs {
 
 // One frame at the working resolution (the boundary maps' grid, 320x240 for NYU's 640x480).
 struct KdesFrame {
-  cv::Mat rgb;       // CV_8UC3, R, G, B order
-  cv::Mat depth;     // CV_32FC1 metres, hole-filled; 0 (or non-finite) = missing
-  cv::Mat measured;  // CV_8UC1, nonzero where the sensor measured depth (raw); empty = depth > 0
+  cv::Mat rgb;        // CV_8UC3, R, G, B order
+  cv::Mat depth;      // CV_32FC1 metres, hole-filled; 0 (or non-finite) = missing
+  cv::Mat measured;   // CV_8UC1, nonzero where the sensor measured depth (raw); empty = depth > 0
   Intrinsics camera;  // of this grid (width and height are the images')
   // p_room = room_from_camera p_cam, room +z up, the camera at the origin. A rotation
   // (orthonormal to 1e-3, determinant +1).
@@ -116,7 +123,7 @@ struct KdesFrame {
   double floor_height = 0.0;
 };
 
-// The paper's six descriptors, in the order of their features.
+// The six descriptor types (see the file comment), in the order of their features.
 enum class KdesType { kGradient, kColour, kLbp, kDepthGradient, kNormal, kDepthShape };
 inline constexpr int kNumKdesTypes = 6;
 inline constexpr std::array<KdesType, kNumKdesTypes> kAllKdesTypes = {
@@ -126,28 +133,37 @@ inline constexpr std::array<KdesType, kNumKdesTypes> kAllKdesTypes = {
 // "gradient", "colour", "lbp", "depth_gradient", "normal", "depth_shape".
 std::string_view KdesTypeName(KdesType type);
 
-// The settings of one descriptor type. Defaults differ per type (see KdesOptions).
+// The settings of one descriptor type. The member defaults are overridden per type in
+// KdesOptions; the per-type defaults are listed as "gradient / colour / lbp / depth gradient /
+// normal / depth shape".
 struct KdesTypeOptions {
   // Whether the type is computed and pooled. Default true.
   bool enabled = true;
   // The attribute basis' resolution: gradient types, orientations on the circle ([2, 64]);
   // colour, levels per channel ([2, 8]); lbp, columns of the kernel-PCA table ([1, 256]);
   // normal, azimuths per elevation ring ([1, 32], 3 n + 2 directions); depth_shape, points on
-  // [-1, 1] ([2, 64]). Count.
+  // [-1, 1] ([2, 64]). Count. Defaults 12 / 3 / 16 / 12 / 8 / 9: orientations 30 degrees apart
+  // (neighbours' kernel 0.26; kdes_2.0's 10x10 grid on [-1, 1]^2 spends most of its points off
+  // the unit circle), 27 colours (gamma 5's width 0.32 spans a third of [0, 1]; kdes_2.0 has
+  // 125), 26 directions 45 degrees apart (neighbours' kernel 0.31).
   int attribute_size = 12;
   // attribute_gamma of k_a = exp(-gamma |a - x|^2): units^-2 of the attribute (unit vectors,
   // RGB in [0, 1], per differing LBP bit (exp(-gamma * hamming)), patch widths). Finite, > 0.
+  // Defaults 5 / 5 / 3 / 5 / 2 / 8 (kdes_2.0's for the first four; depth shape's width 0.25 is
+  // its basis spacing).
   double attribute_gamma = 5.0;
   // Position basis side s (s x s points) and gamma on positions normalised to [0, 1]. Count in
   // [1, 8] and unitless, finite, > 0. Defaults 3 and 3 (kdes_2.0's gamma; its 5x5 basis is
-  // nearly redundant: the 1-D Gram matrix of gamma 3 on 8 pixels has 99.6% of its trace in 3
-  // eigenvalues).
+  // nearly redundant: 3 eigenvalues hold 99.4% of the trace of gamma 3's 1-D Gram matrix over
+  // the 8 pixels of a patch side, so 3x3 holds >= 98.8% in 2-D).
   int position_side = 3;
   double position_gamma = 3.0;
   // Gradient, depth gradient and lbp: the floor of the per-patch weight norm, in the weight's
-  // units (see the file comment). Finite, > 0 for those types; ignored by the others.
+  // units (see the file comment). Finite, > 0 for those types; ignored by the others. Default
+  // 0.6 (see KdesOptions).
   double weight_floor = 0.6;
-  // Projected dimension D, in [1, L] (L = s^2 times the attribute columns). Count.
+  // Projected dimension D, in [1, L] (L = s^2 times the attribute columns). Count. Defaults
+  // 32 / 16 / 50 / 32 / 32 / 25 (see KdesOptions).
   int projected_dims = 50;
   // Random Fourier features R of the EMK pooling: the type's pooled feature dimension. Count
   // in [1, 4096]. Default 100.
@@ -161,13 +177,14 @@ struct KdesOptions {
   // Square patch side, pixels of the working grid, in [2, 64]. Default 8 (16 at NYU's full
   // resolution, kdes_2.0's and Ren et al.'s patch).
   int patch_side = 8;
-  // Spacing of the dense patch grid, pixels, in [1, patch_side]. Default 4 (8 at full
-  // resolution, kdes_2.0's default grid; Ren et al. use 2 at full resolution, 1 here). At
-  // 320x240 stride 4 gives 4661 patches, ~6 per superpixel of 100 pixels; measured on one
-  // core (bench/kdes_bench.cc), all six types with the defaults below: stride 4 ~ KDES_S4_MS ms
-  // a frame, stride 3 (8190 patches) ~ KDES_S3_MS ms, stride 2 (18369) ~ KDES_S2_MS ms against
-  // the 300 ms budget.
-  int stride = 4;
+  // Spacing of the dense patch grid, pixels, in [1, patch_side]. Default 3 (6 at full
+  // resolution, between kdes_2.0's default grid of 8 and Ren et al.'s 2): 8190 patches at
+  // 320x240, ~10 per superpixel of 100 pixels. Measured with a linear SVM on superpixels of
+  // synthetic NYU-like frames (30 train, 15 test, 18 classes; pixel / mean class accuracy):
+  // stride 4 0.522 / 0.313, stride 3 0.534 / 0.325 (stride 2 with D = 50: no better than 3);
+  // cost on one core (bench/kdes_bench.cc, Release, no -march; median of 5 on a shared
+  // 2.45 GHz EPYC): stride 4 89 ms a frame, 3 126 ms, 2 246 ms, against the 300 ms budget.
+  int stride = 3;
 
   // Per type (see the file comment for the attributes and weights). Weight floors: kdes_2.0's
   // 0.8 (gradient and LBP on grey in [0, 1], depth gradient in metres; 16x16 patches at
@@ -176,14 +193,21 @@ struct KdesOptions {
   // slope's stays): on the five real NYU frames of shared/data/real the matched floors are 0.57
   // (gradient), 0.66 (depth gradient) and 0.59 (lbp), on 20 synthetic NYU-like frames 0.61,
   // 0.58 and 0.63; 0.6 for all three.
-  KdesTypeOptions gradient = {.attribute_size = 12, .attribute_gamma = 5.0,
-                              .weight_floor = 0.6};
-  KdesTypeOptions colour = {.attribute_size = 3, .attribute_gamma = 5.0};
-  KdesTypeOptions lbp = {.attribute_size = 16, .attribute_gamma = 3.0, .weight_floor = 0.6};
-  KdesTypeOptions depth_gradient = {.attribute_size = 12, .attribute_gamma = 5.0,
-                                    .weight_floor = 0.6};
-  KdesTypeOptions normal = {.attribute_size = 8, .attribute_gamma = 2.0};
-  KdesTypeOptions depth_shape = {.attribute_size = 9, .attribute_gamma = 8.0};
+  // Projected dimensions: the smallest of {10, 16, 25, 32, 50, 64} keeping >= 98% of the
+  // whitened maps' variance on the five real NYU frames (gradient 0.980, colour 0.988, lbp
+  // 0.974 (0.987 needs 64), depth gradient 0.982, normal 0.981, depth shape 0.990); against D =
+  // 50 for every type, they measured better (stride 3: 0.534 / 0.325 against 0.513 / 0.311 in
+  // the experiment above) at 60% of the projection's cost. rff_dims 100 everywhere (50 measured
+  // 0.517 / 0.315) and rff_gamma_scale 1 (0.5: 0.528 / 0.337, 2: 0.521 / 0.295).
+  KdesTypeOptions gradient = {
+      .attribute_size = 12, .attribute_gamma = 5.0, .weight_floor = 0.6, .projected_dims = 32};
+  KdesTypeOptions colour = {.attribute_size = 3, .attribute_gamma = 5.0, .projected_dims = 16};
+  KdesTypeOptions lbp = {
+      .attribute_size = 16, .attribute_gamma = 3.0, .weight_floor = 0.6, .projected_dims = 50};
+  KdesTypeOptions depth_gradient = {
+      .attribute_size = 12, .attribute_gamma = 5.0, .weight_floor = 0.6, .projected_dims = 32};
+  KdesTypeOptions normal = {.attribute_size = 8, .attribute_gamma = 2.0, .projected_dims = 32};
+  KdesTypeOptions depth_shape = {.attribute_size = 9, .attribute_gamma = 8.0, .projected_dims = 25};
 
   // Patches drawn per training frame and type (without replacement; all when the frame has
   // fewer). Count in [1, 1000000]. Default 1000.
@@ -293,7 +317,8 @@ const std::array<std::string_view, kNumKdesRegionStats>& KdesRegionStatNames();
 // statistics. labels: CV_32SC1 of the frame's size, values in [0, count). Errors
 // (InvalidArgument): an invalid model ("model: ..."), a bad frame ("rgb: ...", "depth: ...",
 // "measured: ...", "camera: ...", "room_from_camera: ...", "floor_height: ..."), bad labels
-// ("labels: ..."), count < 1 ("count: ..."), a frame smaller than one patch.
+// ("labels: ..."), count < 1 or above the pixel count ("count: ..."), a frame smaller than one
+// patch.
 StatusOr<SuperpixelFeatures> ComputeSuperpixelFeatures(
     const holiscene::KernelDescriptorModel& model, const KdesFrame& frame, const cv::Mat& labels,
     int count, KdesTimings* timings = nullptr);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <climits>
+#include <cstdlib>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -227,7 +228,8 @@ StatusOr<Trained> Train(std::span<const float> features, int num_features,
   }
 
   parameter param{};
-  param.solver_type = L2R_L2LOSS_SVC;  // the primal solver: no rand()
+  // The primal solver draws no random numbers; the dual one draws its row order from rand().
+  param.solver_type = options.dual ? L2R_L2LOSS_SVC_DUAL : L2R_L2LOSS_SVC;
   param.eps = options.tolerance;
   param.C = options.c;
   param.nr_weight = options.balance_classes ? k : 0;
@@ -239,7 +241,14 @@ StatusOr<Trained> Train(std::span<const float> features, int num_features,
 
   InstallLiblinearPrintHook();
   Trained trained;
-  trained.liblinear.reset(train(&prob, &param));
+  if (options.dual) {
+    static std::mutex dual_mutex;
+    std::lock_guard<std::mutex> lock(dual_mutex);
+    std::srand(static_cast<unsigned>(options.seed ^ (options.seed >> 32)));
+    trained.liblinear.reset(train(&prob, &param));
+  } else {
+    trained.liblinear.reset(train(&prob, &param));
+  }
   if (trained.liblinear == nullptr) return Status::Internal("liblinear's train returned no model");
   const model& m = *trained.liblinear;
   if (m.nr_class != k || m.nr_feature != d)

@@ -1,5 +1,5 @@
 // Linear support vector machines: one-vs-rest classification with liblinear's L2-regularised
-// L2-loss SVM solved in the primal (liblinear -s 2, L2R_L2LOSS_SVC). liblinear's train does the
+// L2-loss SVM solved in the primal (liblinear -s 2, L2R_L2LOSS_SVC) or the dual (-s 1). liblinear's train does the
 // training; the result is copied into a holiscene.LinearModel (schemas/learn.proto, which
 // documents the prediction formula), which is all that prediction needs: LinearPredictor
 // evaluates every class's decision value for a batch of rows as one matrix product, with no
@@ -11,9 +11,11 @@
 // balanced); a binary problem is a single problem, labels[0] (weighted w_0) against labels[1]
 // (weighted w_1), and its one weight vector w is stored as the two rows +w and -w.
 //
-// Determinism: the primal trust-region Newton solver draws no random numbers (liblinear's dual
-// solvers call rand(), so we never use them); a model depends only on the rows, their order and
-// the options, and training twice gives byte-identical models.
+// Determinism: the primal trust-region Newton solver draws no random numbers; the dual
+// coordinate-descent solver (LinearSvmOptions::dual, liblinear -s 1) draws its row order from
+// rand(), so dual trainings are serialised process-wide with rand() seeded from the options. A
+// model depends only on the rows, their order and the options, and training twice gives
+// byte-identical models.
 // Thread-safety: every function here is reentrant. liblinear's only process-wide state is its
 // print hook, which TrainLinearSvm installs once (std::call_once) to route liblinear's output
 // into spdlog at debug level; nothing else in the process may change it
@@ -51,6 +53,15 @@ struct LinearSvmOptions {
   // feature) on the training rows, train on the standardised rows and store the transform in
   // the model. Default true.
   bool standardise = true;
+
+  // Solve the dual by coordinate descent (liblinear -s 1, L2R_L2LOSS_SVC_DUAL) instead of the
+  // primal: the same problem, usually many times faster on dense rows with n >> d. The dual
+  // solver visits rows in an order drawn from rand(); to keep training deterministic, dual
+  // trainings are serialised process-wide and rand() is seeded with `seed` before each.
+  // Default false.
+  bool dual = false;
+  // Seed of the dual solver's row order. Default 0.
+  uint64_t seed = 0;
 
   // OK, or InvalidArgument naming the first field out of range.
   Status Check() const;

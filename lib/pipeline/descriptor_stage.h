@@ -21,8 +21,8 @@
 
 namespace hs {
 
-inline constexpr int kDescriptorModelCodeVersion = 1;
-inline constexpr int kDescriptorsCodeVersion = 1;
+inline constexpr int kDescriptorModelCodeVersion = 2;  // 2: stride 3, per-type dimensions
+inline constexpr int kDescriptorsCodeVersion = 2;
 
 StatusOr<StageKey> DescriptorModelStageKey(const StageContext& context);
 StatusOr<StageKey> DescriptorsStageKey(const StageContext& context);

@@ -131,7 +131,8 @@ double FitTemperature(const std::vector<float>& scores, int classes, const std::
 }
 
 StatusOr<holiscene::UnaryModel> TrainSegmentation(const TrainingData& data, int fold,
-                                                  const holiscene::UnaryModelsConfig& config) {
+                                                  const holiscene::UnaryModelsConfig& config,
+                                                  uint64_t seed) {
   const Rows& rows = data.segmentation;
   const std::vector<size_t> use = RowsOutsideFold(rows, data.fold, fold, rows.size());
   std::vector<float> x;
@@ -144,6 +145,13 @@ StatusOr<holiscene::UnaryModel> TrainSegmentation(const TrainingData& data, int 
   LinearSvmOptions options;
   options.c = config.segmentation_c();
   options.balance_classes = true;
+  options.dual = config.segmentation_solver() == "dual";
+  options.tolerance = options.dual ? 0.1 : 0.01;  // liblinear's defaults for -s 1 and -s 2
+  // Raw features: the pooled descriptors share one scale, and standardising the nearly
+  // constant ones blows them up (on the demo, 6000 rows: accuracy 0.50 against 0.56, and 46 s
+  // against 13 s to train).
+  options.standardise = false;
+  options.seed = seed;
   HS_ASSIGN_OR_RETURN(holiscene::LinearModel linear, TrainLinearSvm(x, rows.dims, y, options));
   HS_ASSIGN_OR_RETURN(LinearPredictor predictor, LinearPredictor::Create(linear));
   // Calibration on (an even subset of) the training rows, columns in class order.
@@ -517,6 +525,10 @@ StatusOr<StageRunSummary> RunUnaryModelsStage(const StageContext& context) {
         runner, {{"@classes", &classes}, {"@folds", &no_folds}});
   }
 
+  if (config.segmentation_solver() != "dual" && config.segmentation_solver() != "primal")
+    return Status::InvalidArgument(fmt::format(
+        "unary_models.segmentation_solver: \"{}\" is neither \"dual\" nor \"primal\"",
+        config.segmentation_solver()));
   // The grids, checked before anything runs.
   for (const auto* field : {&config.geometry_c_values(), &config.geometry_gamma_values(),
                             &config.scene_c_values(), &config.scene_gamma_values()})
@@ -564,7 +576,7 @@ StatusOr<StageRunSummary> RunUnaryModelsStage(const StageContext& context) {
         const auto t0 = Clock::now();
         holiscene::UnaryModel model;
         if (spec.family == "segmentation") {
-          HS_ASSIGN_OR_RETURN(model, TrainSegmentation(data, spec.fold, config));
+          HS_ASSIGN_OR_RETURN(model, TrainSegmentation(data, spec.fold, config, seed));
         } else if (spec.family == "geometry") {
           HS_ASSIGN_OR_RETURN(model, TrainOneVsRest("geometry", data.geometry, data, spec.class_id,
                                                     spec.fold, geometry_c, geometry_gamma, config,
@@ -592,6 +604,79 @@ StatusOr<StageRunSummary> RunUnaryModelsStage(const StageContext& context) {
             std::make_unique<holiscene::UnaryModel>(std::move(model)));
       },
       runner, {{"@classes", &data.classes}, {"@folds", &assignment}});
+}
+
+StatusOr<LearnerComparison> CompareSegmentationLearners(const StageContext& context, int rows) {
+  HS_ASSIGN_OR_RETURN(const StageDefinition def, UnaryModelsDefinition(context));
+  if (!context.experiment->unary_models().model_from().empty())
+    return Status::FailedPrecondition("unary_models.model_from: no training rows here");
+  for (const StageKey& key : def.inputs)
+    if (key.stage != "seed") HS_RETURN_IF_ERROR(RequireComplete(*context.store, key));
+  HS_ASSIGN_OR_RETURN(const TrainingData data, CollectTrainingData(context, def));
+  const Rows& all = data.segmentation;
+  std::vector<size_t> train_rows, test_rows;
+  for (size_t i = 0; i < all.size(); ++i)
+    (data.fold[all.frame[i]] == 0 ? test_rows : train_rows).push_back(i);
+  auto even = [](const std::vector<size_t>& v, size_t k) {
+    if (v.size() <= k) return v;
+    std::vector<size_t> out;
+    for (size_t i = 0; i < k; ++i) out.push_back(v[i * v.size() / k]);
+    return out;
+  };
+  train_rows = even(train_rows, rows);
+  test_rows = even(test_rows, rows);
+  LearnerComparison out;
+  out.train_rows = static_cast<int>(train_rows.size());
+  out.test_rows = static_cast<int>(test_rows.size());
+  out.dims = all.dims;
+  std::vector<float> xf, tf;
+  std::vector<double> xd, td, yd;
+  std::vector<int> yi;
+  for (size_t r : train_rows) {
+    xf.insert(xf.end(), all.x.begin() + r * all.dims, all.x.begin() + (r + 1) * all.dims);
+    yi.push_back(all.label[r]);
+    yd.push_back(all.label[r]);
+  }
+  for (size_t r : test_rows) tf.insert(tf.end(), all.x.begin() + r * all.dims, all.x.begin() + (r + 1) * all.dims);
+  xd.assign(xf.begin(), xf.end());
+  td.assign(tf.begin(), tf.end());
+
+  auto t0 = Clock::now();
+  LinearSvmOptions linear_options;
+  linear_options.c = context.experiment->unary_models().segmentation_c();
+  linear_options.dual = context.experiment->unary_models().segmentation_solver() == "dual";
+  linear_options.tolerance = linear_options.dual ? 0.1 : 0.01;
+  linear_options.standardise = false;
+  linear_options.seed = context.experiment->seed();
+  HS_ASSIGN_OR_RETURN(holiscene::LinearModel linear, TrainLinearSvm(xf, all.dims, yi, linear_options));
+  out.liblinear_seconds = SecondsSince(t0);
+  HS_ASSIGN_OR_RETURN(LinearPredictor lp, LinearPredictor::Create(linear));
+  std::vector<float> values(test_rows.size() * lp.num_classes());
+  t0 = Clock::now();
+  HS_RETURN_IF_ERROR(lp.DecisionValues(tf, values));
+  out.liblinear_predict_ms_per_row = 1000 * SecondsSince(t0) / std::max<size_t>(1, test_rows.size());
+  int correct = 0;
+  for (size_t i = 0; i < test_rows.size(); ++i) {
+    const float* v = &values[i * lp.num_classes()];
+    correct += lp.labels()[std::max_element(v, v + lp.num_classes()) - v] == all.label[test_rows[i]];
+  }
+  out.liblinear_accuracy = test_rows.empty() ? 0 : static_cast<double>(correct) / test_rows.size();
+
+  SvmOptions svm_options;
+  svm_options.type = SvmType::kCSvc;
+  svm_options.balance_classes = true;
+  t0 = Clock::now();
+  HS_ASSIGN_OR_RETURN(holiscene::SvmModel svm, TrainSvm(xd, all.dims, yd, svm_options));
+  out.libsvm_seconds = SecondsSince(t0);
+  HS_ASSIGN_OR_RETURN(SvmPredictor sp, SvmPredictor::Create(svm));
+  correct = 0;
+  t0 = Clock::now();
+  for (size_t i = 0; i < test_rows.size(); ++i)
+    correct += sp.Predict(std::span<const double>(td).subspan(i * all.dims, all.dims)) ==
+               all.label[test_rows[i]];
+  out.libsvm_predict_ms_per_row = 1000 * SecondsSince(t0) / std::max<size_t>(1, test_rows.size());
+  out.libsvm_accuracy = test_rows.empty() ? 0 : static_cast<double>(correct) / test_rows.size();
+  return out;
 }
 
 // --- UnaryScorer ---

@@ -41,6 +41,19 @@ inline constexpr int kUnaryModelsCodeVersion = 1;
 StatusOr<StageKey> UnaryModelsStageKey(const StageContext& context);
 StatusOr<StageRunSummary> RunUnaryModelsStage(const StageContext& context);
 
+// The superpixel classifier's two candidate learners measured on one subsample: liblinear's
+// linear SVM (what the stage trains) and libsvm's RBF C-SVC (one-vs-one over the classes),
+// each trained on `rows` superpixel rows of the folds other than fold 0 (an even subset) and
+// tested on up to `rows` rows of fold 0. Rows are drawn by pixels, so accuracies are pixel
+// accuracies of superpixel labels. The inputs of the stage must be complete.
+struct LearnerComparison {
+  int train_rows = 0, test_rows = 0, dims = 0;
+  double liblinear_seconds = 0, liblinear_accuracy = 0;
+  double libsvm_seconds = 0, libsvm_accuracy = 0;
+  double libsvm_predict_ms_per_row = 0, liblinear_predict_ms_per_row = 0;
+};
+StatusOr<LearnerComparison> CompareSegmentationLearners(const StageContext& context, int rows);
+
 // The item name of a model: family, class, fold (-1 = all).
 std::string UnaryModelItem(const std::string& family, int class_id, int fold);
 

@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 
 #include "lib/core/rng.h"
 
@@ -35,7 +35,8 @@ Eigen::Matrix3d RoomFromCamera(double pitch) {
   level << 1, 0, 0,  //
       0, 0, 1,       //
       0, -1, 0;
-  const Eigen::Matrix3d tilt = Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Matrix3d tilt =
+      Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitX()).toRotationMatrix();
   return tilt * level;
 }
 
@@ -45,8 +46,8 @@ cv::Mat RenderPlanes(const Intrinsics& k, const Eigen::Matrix3d& room_from_camer
   cv::Mat depth(k.height, k.width, CV_32FC1, cv::Scalar(0));
   for (int v = 0; v < k.height; ++v) {
     for (int u = 0; u < k.width; ++u) {
-      const Eigen::Vector3d ray = room_from_camera * Eigen::Vector3d((u - k.cx) / k.fx,
-                                                                     (v - k.cy) / k.fy, 1.0);
+      const Eigen::Vector3d ray =
+          room_from_camera * Eigen::Vector3d((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
       double best = 0.0;
       for (const auto& [n, d] : planes) {
         const double denom = n.dot(ray);
@@ -292,10 +293,10 @@ TEST(KernelDescriptorsTest, NormalOfFloorPeaksUpAndOfWallAtAHorizontalDirection)
     KdesFrame frame = FlatFrame(cv::Scalar(128, 128, 128));
     frame.room_from_camera = RoomFromCamera(-kPi / 4);
     frame.floor_height = -1.2;
-    frame.depth = RenderPlanes(frame.camera, frame.room_from_camera,
-                               {{Eigen::Vector3d(0, 0, 1), -1.2}});
-    auto d = ComputeDenseKernelDescriptors(TestModel(), KdesType::kNormal, frame,
-                                           KdesStage::kFiniteMap);
+    frame.depth =
+        RenderPlanes(frame.camera, frame.room_from_camera, {{Eigen::Vector3d(0, 0, 1), -1.2}});
+    auto d =
+        ComputeDenseKernelDescriptors(TestModel(), KdesType::kNormal, frame, KdesStage::kFiniteMap);
     ASSERT_TRUE(d.ok()) << d.status().ToString();
     const std::vector<double> profile = AttributeProfile(*d, CentralPatch(d->grid), na);
     EXPECT_EQ(ArgMax(profile), 0);
@@ -307,10 +308,10 @@ TEST(KernelDescriptorsTest, NormalOfFloorPeaksUpAndOfWallAtAHorizontalDirection)
     // A wall 3 m ahead (room y = 3, facing the camera), the camera pitched 20 degrees down.
     KdesFrame frame = FlatFrame(cv::Scalar(128, 128, 128));
     frame.room_from_camera = RoomFromCamera(-20.0 * kPi / 180.0);
-    frame.depth = RenderPlanes(frame.camera, frame.room_from_camera,
-                               {{Eigen::Vector3d(0, -1, 0), -3.0}});
-    auto d = ComputeDenseKernelDescriptors(TestModel(), KdesType::kNormal, frame,
-                                           KdesStage::kFiniteMap);
+    frame.depth =
+        RenderPlanes(frame.camera, frame.room_from_camera, {{Eigen::Vector3d(0, -1, 0), -3.0}});
+    auto d =
+        ComputeDenseKernelDescriptors(TestModel(), KdesType::kNormal, frame, KdesStage::kFiniteMap);
     ASSERT_TRUE(d.ok()) << d.status().ToString();
     const std::vector<double> profile = AttributeProfile(*d, CentralPatch(d->grid), na);
     // The horizontal ring is columns 9..16; azimuth 180 degrees (towards the camera) is 9 + 4.
@@ -411,8 +412,8 @@ TEST(KernelDescriptorsTest, RegionStatisticsOfAFloor) {
   KdesFrame frame = FlatFrame(cv::Scalar(128, 128, 128));
   frame.room_from_camera = RoomFromCamera(-kPi / 4);
   frame.floor_height = -1.2;
-  frame.depth = RenderPlanes(frame.camera, frame.room_from_camera,
-                             {{Eigen::Vector3d(0, 0, 1), -1.2}});
+  frame.depth =
+      RenderPlanes(frame.camera, frame.room_from_camera, {{Eigen::Vector3d(0, 0, 1), -1.2}});
   frame.measured = cv::Mat(kHeight, kWidth, CV_8UC1, cv::Scalar(1));
   frame.measured(cv::Rect(0, 0, kWidth, kHeight / 4)).setTo(0);
   const cv::Mat labels(kHeight, kWidth, CV_32SC1, cv::Scalar(0));
@@ -494,6 +495,7 @@ TEST(KernelDescriptorsTest, BadInputIsInvalidArgumentNamingTheField) {
     l.at<int32_t>(3, 4) = 5;
     ExpectInvalid(run(good, l, 5), "labels");
     ExpectInvalid(run(good, labels, 0), "count");
+    ExpectInvalid(run(good, labels, kWidth * kHeight + 1), "count");
   }
   {
     holiscene::KernelDescriptorModel bad = TestModel();
@@ -510,10 +512,10 @@ TEST(KernelDescriptorsTest, BadInputIsInvalidArgumentNamingTheField) {
     tiny.depth = good.depth(cv::Rect(0, 0, 5, 5)).clone();
     tiny.measured = cv::Mat();
     tiny.camera.width = tiny.camera.height = 5;
-    ExpectInvalid(ComputeDenseKernelDescriptors(TestModel(), KdesType::kGradient, tiny,
-                                                KdesStage::kFiniteMap)
-                      .status(),
-                  "smaller than one patch");
+    ExpectInvalid(
+        ComputeDenseKernelDescriptors(TestModel(), KdesType::kGradient, tiny, KdesStage::kFiniteMap)
+            .status(),
+        "smaller than one patch");
   }
 
   const std::vector<KdesFrame> frames = {good};
@@ -559,10 +561,10 @@ TEST(KernelDescriptorsTest, DisabledTypesAreLeftOut) {
   EXPECT_EQ(model->types_size(), kNumKdesTypes - 1);
   EXPECT_EQ(SuperpixelFeatureNames(*model).size(),
             static_cast<size_t>(4 * 100 + 20 + kNumKdesRegionStats));
-  EXPECT_TRUE(ComputeDenseKernelDescriptors(*model, KdesType::kLbp, frames[0],
-                                            KdesStage::kFiniteMap)
-                  .status()
-                  .IsInvalidArgument());
+  EXPECT_TRUE(
+      ComputeDenseKernelDescriptors(*model, KdesType::kLbp, frames[0], KdesStage::kFiniteMap)
+          .status()
+          .IsInvalidArgument());
 }
 
 TEST(KernelDescriptorsTest, PatchGridIsCentred) {
