@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
 
+#include "lib/core/stopwatch.h"
 #include "lib/boundary/channels.h"
 #include "lib/boundary/oriented_gradient.h"
 #include "lib/boundary/spectral.h"
@@ -15,10 +16,7 @@
 namespace hs {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double MsSince(Clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
+using Clock = SteadyClock;
 
 OrientedGradientOptions GradientOptions(const GpbOptions& options) {
   OrientedGradientOptions o;

@@ -1,4 +1,5 @@
 #include "lib/learn/linear_svm.h"
+#include "lib/learn/solver_log.h"
 
 #include <algorithm>
 #include <chrono>
@@ -19,11 +20,7 @@
 namespace hs {
 namespace {
 
-std::string Num(double v) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.17g", v);
-  return buffer;
-}
+std::string Num(double v) { return RoundTripNumber(v); }
 
 // --- liblinear adapters ----------------------------------------------------------------------
 
@@ -32,25 +29,9 @@ std::string Num(double v) {
 // logged a line at a time. Only the Newton iteration cap ("reaching max number of Newton
 // iterations") is worth a warning; the CG step cap of one Newton step is routine on small
 // problems.
-void EmitLiblinearLine(const std::string& line) {
-  if (line.empty()) return;
-  if (line.find("max number of") != std::string::npos) {
-    spdlog::warn("liblinear: {}", line);
-  } else {
-    spdlog::debug("liblinear: {}", line);
-  }
-}
-
 void LiblinearPrint(const char* text) {
   thread_local std::string line;
-  for (const char* p = text; *p != '\0'; ++p) {
-    if (*p == '\n') {
-      EmitLiblinearLine(line);
-      line.clear();
-    } else {
-      line.push_back(*p);
-    }
-  }
+  LogSolverText(text, &line, "liblinear", "max number of");
 }
 
 // The hook is process-wide state in liblinear; set it exactly once.

@@ -1,4 +1,5 @@
 #include "lib/learn/svm.h"
+#include "lib/learn/solver_log.h"
 
 #include <algorithm>
 #include <unordered_map>
@@ -24,11 +25,7 @@
 namespace hs {
 namespace {
 
-std::string Num(double v) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.17g", v);
-  return buffer;
-}
+std::string Num(double v) { return RoundTripNumber(v); }
 
 // --- libsvm adapters -------------------------------------------------------------------------
 
@@ -36,25 +33,9 @@ std::string Num(double v) {
 // unshrinking) and full lines; fragments are gathered per thread and logged a line at a time.
 // Only the iteration cap is worth a warning; libsvm's other WARNING ("using -h 0 may be faster")
 // is a speed hint that would repeat for every fold of a grid search.
-void EmitLibsvmLine(const std::string& line) {
-  if (line.empty()) return;
-  if (line.find("max number of iterations") != std::string::npos) {
-    spdlog::warn("libsvm: {}", line);
-  } else {
-    spdlog::debug("libsvm: {}", line);
-  }
-}
-
 void LibsvmPrint(const char* text) {
   thread_local std::string line;
-  for (const char* p = text; *p != '\0'; ++p) {
-    if (*p == '\n') {
-      EmitLibsvmLine(line);
-      line.clear();
-    } else {
-      line.push_back(*p);
-    }
-  }
+  LogSolverText(text, &line, "libsvm", "max number of iterations");
 }
 
 // The hook is process-wide state in libsvm; set it exactly once.

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "lib/core/stopwatch.h"
 #include "lib/pipeline/class_map.h"
 #include "lib/pipeline/dataset_stage.h"
 #include "lib/pipeline/frame_data.h"
@@ -19,10 +20,7 @@
 namespace hs {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double MsSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+using Clock = SteadyClock;
 
 StatusOr<StageDefinition> ModelDefinition(const StageContext& context) {
   const holiscene::DescriptorsConfig& config = context.experiment->descriptors();

@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "lib/core/stopwatch.h"
 #include "lib/features/geometry_features.h"
 #include "lib/geometry/iou3d.h"
 #include "lib/pipeline/class_map.h"
@@ -26,10 +27,7 @@
 namespace hs {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double MsSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+using Clock = SteadyClock;
 
 StatusOr<StageDefinition> FeaturesDefinition(const StageContext& context) {
   HS_ASSIGN_OR_RETURN(StageKey dataset,
@@ -168,11 +166,7 @@ StatusOr<StageRunSummary> RunFeaturesStage(const StageContext& context) {
         const Intrinsics grid_camera{frame_camera.fx / factor, frame_camera.fy / factor,
                                      (frame_camera.cx + 0.5) / factor - 0.5,
                                      (frame_camera.cy + 0.5) / factor - 0.5, sp.width(), sp.height()};
-        RoomPlanes planes;
-        planes.floor_height = room.floor_height();
-        for (const holiscene::WallPlane& w : room.walls())
-          planes.walls.emplace_back(Eigen::Vector3d(w.normal().x(), w.normal().y(), w.normal().z()),
-                                    w.offset());
+        const RoomPlanes planes = RoomPlanesOf(room);
         const auto objects = EvaluatedObjects(ft);
         std::vector<Cuboid> gt;
         for (const auto* o : objects) gt.push_back(CuboidFromProto(o->cuboid()));

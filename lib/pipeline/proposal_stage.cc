@@ -13,6 +13,7 @@
 #include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 
+#include "lib/core/stopwatch.h"
 #include "lib/core/hash.h"
 #include "lib/geometry/cuboid_fit.h"
 #include "lib/geometry/iou3d.h"
@@ -33,10 +34,7 @@
 namespace hs {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double MsSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+using Clock = SteadyClock;
 
 // The stages' definitions, the one source of their keys.
 StatusOr<StageDefinition> ProposalsDefinition(const StageContext& context) {

@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "lib/core/stopwatch.h"
 #include "lib/core/rng.h"
 #include "lib/geometry/iou3d.h"
 #include "lib/pipeline/class_map.h"
@@ -25,10 +26,7 @@
 namespace hs {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double SecondsSince(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using Clock = SteadyClock;
 
 StatusOr<StageDefinition> UnaryModelsDefinition(const StageContext& context) {
   const holiscene::UnaryModelsConfig& config = context.experiment->unary_models();
@@ -71,14 +69,6 @@ holiscene::FoldAssignment AssignFrameFolds(const std::vector<std::string>& frame
   return out;
 }
 
-RoomPlanes PlanesOf(const holiscene::RoomLayout& layout) {
-  RoomPlanes room;
-  room.floor_height = layout.floor_height();
-  for (const holiscene::WallPlane& w : layout.walls())
-    room.walls.emplace_back(Eigen::Vector3d(w.normal().x(), w.normal().y(), w.normal().z()),
-                            w.offset());
-  return room;
-}
 
 // Training rows of one family: features (row-major), a label and the frame of each row.
 struct Rows {
@@ -392,7 +382,7 @@ StatusOr<TrainingData> CollectTrainingData(const StageContext& context, const St
       HS_RETURN_IF_ERROR(store.Get(truth.ItemKey(item), &ft));
       holiscene::RoomLayout room;
       HS_RETURN_IF_ERROR(store.Get(layout.ItemKey(item), &room));
-      const RoomPlanes planes = PlanesOf(room);
+      const RoomPlanes planes = RoomPlanesOf(room);
       std::vector<Cuboid> gt;
       std::vector<int> gt_class;
       for (const holiscene::GroundTruthObject* o : EvaluatedObjects(ft)) {
@@ -470,6 +460,15 @@ StatusOr<ModelSpec> ParseModelItem(const std::string& item) {
 }
 
 }  // namespace
+
+RoomPlanes RoomPlanesOf(const holiscene::RoomLayout& layout) {
+  RoomPlanes room;
+  room.floor_height = layout.floor_height();
+  for (const holiscene::WallPlane& w : layout.walls())
+    room.walls.emplace_back(Eigen::Vector3d(w.normal().x(), w.normal().y(), w.normal().z()),
+                            w.offset());
+  return room;
+}
 
 std::string UnaryModelItem(const std::string& family, int class_id, int fold) {
   return fmt::format("{}-{:02d}-{}", family, class_id, fold < 0 ? std::string("all") : fmt::format("f{}", fold));
@@ -551,7 +550,7 @@ StatusOr<StageRunSummary> RunUnaryModelsStage(const StageContext& context) {
   std::vector<double> scene_gamma(config.scene_gamma_values().begin(), config.scene_gamma_values().end());
   if (geometry_c.empty()) geometry_c = {0.3, 1, 3};
   if (geometry_gamma.empty()) geometry_gamma = {0.03, 0.1, 0.3};
-  if (scene_c.empty()) scene_c = {1, 4};
+  if (scene_c.empty()) scene_c = {2};
   if (scene_gamma.empty()) scene_gamma = {0.0003, 0.001, 0.003};
 
   const int folds = *std::max_element(data.fold.begin(), data.fold.end()) + 1;

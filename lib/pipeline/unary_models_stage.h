@@ -32,6 +32,7 @@
 #include "lib/learn/linear_svm.h"
 #include "lib/learn/svm.h"
 #include "lib/pipeline/stage_context.h"
+#include "schemas/geometry.pb.h"
 #include "schemas/unaries.pb.h"
 
 namespace hs {
@@ -53,6 +54,9 @@ struct LearnerComparison {
   double libsvm_predict_ms_per_row = 0, liblinear_predict_ms_per_row = 0;
 };
 StatusOr<LearnerComparison> CompareSegmentationLearners(const StageContext& context, int rows);
+
+// A layout's floor and walls, as the geometry features take them.
+RoomPlanes RoomPlanesOf(const holiscene::RoomLayout& layout);
 
 // The item name of a model: family, class, fold (-1 = all).
 std::string UnaryModelItem(const std::string& family, int class_id, int fold);

@@ -10,16 +10,14 @@
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
 
+#include "lib/core/stopwatch.h"
 #include "lib/segment/max_flow.h"
 #include "lib/segment/superpixels.h"
 
 namespace hs {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double MsSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+using Clock = SteadyClock;
 
 // Per-pixel features of the unary: CIELab / 100 and depth (metres, 0 = missing).
 struct PixelFeatures {

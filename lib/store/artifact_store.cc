@@ -3,6 +3,8 @@
 #include <cstdlib>
 
 #include <fmt/format.h>
+#include <google/protobuf/io/coded_stream.h>
+#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
 #include <google/protobuf/descriptor.h>
 #include <google/protobuf/dynamic_message.h>
 
@@ -40,8 +42,16 @@ StatusOr<std::string> EncodeEnvelope(const pb::Message& message) {
   holiscene::Envelope env;
   env.set_schema(message.GetDescriptor()->full_name());
   env.set_format_version(kEnvelopeVersion);
-  if (!message.SerializeToString(env.mutable_payload()))
-    return Status::Internal(fmt::format("cannot serialize {}", env.schema()));
+  {
+    // Deterministic: map fields in key order, so a value is a function of its message alone
+    // (byte-equal artifacts across runs, thread counts and machines). Messages without maps
+    // serialise as they always did.
+    pb::io::StringOutputStream stream(env.mutable_payload());
+    pb::io::CodedOutputStream coded(&stream);
+    coded.SetSerializationDeterministic(true);
+    if (!message.SerializeToCodedStream(&coded))
+      return Status::Internal(fmt::format("cannot serialize {}", env.schema()));
+  }
   env.set_payload_length(env.payload().size());
   env.set_checksum(EnvelopeChecksum(env.schema(), env.format_version(), env.payload()));
   std::string out;

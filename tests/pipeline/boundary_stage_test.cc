@@ -10,6 +10,7 @@
 #include "lib/pipeline/evaluate.h"
 #include "lib/pipeline/frame_data.h"
 #include "lib/pipeline/synth_job.h"
+#include "tests/pipeline/stage_test_util.h"
 #include "tests/store/test_util.h"
 
 namespace hs {
@@ -47,13 +48,7 @@ testing_util::TempDir* BoundaryStageTest::dir_ = nullptr;
 
 StageContext ContextFor(ArtifactStore& store, const holiscene::ExperimentConfig& e,
                         int threads = 0) {
-  StageContext context;
-  context.store = &store;
-  context.experiment = &e;
-  context.experiment_dir = "/";
-  context.runner.progress = Progress::Mode::kSilent;
-  context.runner.threads = threads;
-  return context;
+  return testing_util::ContextFor(store, e, threads);
 }
 
 StatusOr<StageRunSummary> RunAll(ArtifactStore& store, const holiscene::ExperimentConfig& e,

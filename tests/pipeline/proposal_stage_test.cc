@@ -32,6 +32,7 @@
 #include "lib/segment/nms.h"
 #include "lib/segment/segment_features.h"
 #include "lib/store/lmdb_env.h"
+#include "tests/pipeline/stage_test_util.h"
 #include "tests/store/test_util.h"
 
 namespace hs {
@@ -48,40 +49,10 @@ double SecondsSince(Clock::time_point t0) {
 
 StageContext ContextFor(ArtifactStore& store, const holiscene::ExperimentConfig& e,
                         int threads = 2) {
-  StageContext context;
-  context.store = &store;
-  context.experiment = &e;
-  context.experiment_dir = "/";
-  context.runner.progress = Progress::Mode::kSilent;
-  context.runner.threads = threads;
-  return context;
+  return testing_util::ContextFor(store, e, threads);
 }
-
-// Every key and value of `from` written into `to` in one transaction (the upstream stages'
-// results, so a second store need not recompute them).
-Status CopyStore(ArtifactStore& from, ArtifactStore& to) {
-  HS_ASSIGN_OR_RETURN(auto read, from.env().BeginRead());
-  HS_ASSIGN_OR_RETURN(auto write, to.env().BeginWrite());
-  Status put;
-  HS_RETURN_IF_ERROR(ScanPrefix(*read, "", [&](std::string_view key, std::string_view value) {
-    put = write->Put(key, value);
-    return put.ok();
-  }));
-  HS_RETURN_IF_ERROR(put);
-  return write->Commit();
-}
-
-// How many keys start with `prefix`.
-int64_t CountKeys(ArtifactStore& store, const std::string& prefix) {
-  auto txn = store.env().BeginRead();
-  if (!txn.ok()) return -1;
-  int64_t n = 0;
-  const Status s = ScanPrefix(**txn, prefix, [&](std::string_view, std::string_view) {
-    ++n;
-    return true;
-  });
-  return s.ok() ? n : -1;
-}
+using testing_util::CopyStore;
+using testing_util::CountKeys;
 
 // The synthetic frames and the upstream stages, once per process.
 class ProposalStageTest : public testing::Test {

@@ -32,6 +32,7 @@
 #include "lib/pipeline/unary_evaluation.h"
 #include "lib/pipeline/unary_models_stage.h"
 #include "lib/store/lmdb_env.h"
+#include "tests/pipeline/stage_test_util.h"
 #include "tests/store/test_util.h"
 
 namespace hs {
@@ -47,26 +48,9 @@ double SecondsSince(Clock::time_point t0) {
 }
 
 StageContext ContextFor(ArtifactStore& store, const holiscene::ExperimentConfig& e, int threads = 2) {
-  StageContext context;
-  context.store = &store;
-  context.experiment = &e;
-  context.experiment_dir = "/";
-  context.runner.progress = Progress::Mode::kSilent;
-  context.runner.threads = threads;
-  return context;
+  return testing_util::ContextFor(store, e, threads);
 }
-
-Status CopyStore(ArtifactStore& from, ArtifactStore& to) {
-  HS_ASSIGN_OR_RETURN(auto read, from.env().BeginRead());
-  HS_ASSIGN_OR_RETURN(auto write, to.env().BeginWrite());
-  Status put;
-  HS_RETURN_IF_ERROR(ScanPrefix(*read, "", [&](std::string_view key, std::string_view value) {
-    put = write->Put(key, value);
-    return put.ok();
-  }));
-  HS_RETURN_IF_ERROR(put);
-  return write->Commit();
-}
+using testing_util::CopyStore;
 
 // Every key and raw value under `prefix`.
 std::vector<std::pair<std::string, std::string>> Values(ArtifactStore& store, const std::string& prefix) {

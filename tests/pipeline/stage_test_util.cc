@@ -1,0 +1,41 @@
+// See stage_test_util.h.
+#include "tests/pipeline/stage_test_util.h"
+
+#include "lib/store/lmdb_env.h"
+
+namespace hs::testing_util {
+
+StageContext ContextFor(ArtifactStore& store, const holiscene::ExperimentConfig& e, int threads) {
+  StageContext context;
+  context.store = &store;
+  context.experiment = &e;
+  context.experiment_dir = "/";
+  context.runner.progress = Progress::Mode::kSilent;
+  context.runner.threads = threads;
+  return context;
+}
+
+Status CopyStore(ArtifactStore& from, ArtifactStore& to) {
+  HS_ASSIGN_OR_RETURN(auto read, from.env().BeginRead());
+  HS_ASSIGN_OR_RETURN(auto write, to.env().BeginWrite());
+  Status put;
+  HS_RETURN_IF_ERROR(ScanPrefix(*read, "", [&](std::string_view key, std::string_view value) {
+    put = write->Put(key, value);
+    return put.ok();
+  }));
+  HS_RETURN_IF_ERROR(put);
+  return write->Commit();
+}
+
+int64_t CountKeys(ArtifactStore& store, const std::string& prefix) {
+  auto txn = store.env().BeginRead();
+  if (!txn.ok()) return -1;
+  int64_t n = 0;
+  const Status s = ScanPrefix(**txn, prefix, [&](std::string_view, std::string_view) {
+    ++n;
+    return true;
+  });
+  return s.ok() ? n : -1;
+}
+
+}  // namespace hs::testing_util
