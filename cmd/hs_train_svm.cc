@@ -67,7 +67,7 @@ int main(int argc, char** argv) {
     else if (m.family() == "scene" && m.class_id() >= 0 && m.class_id() < classes.scenes_size())
       name = classes.scenes(m.class_id());
     std::printf("%-22s %-14s %6d %6d %8g %8g %7.3f %7.3f\n", item.c_str(), name.c_str(),
-                m.train_rows(), m.train_frames(), m.c(), m.gamma(), m.cv_auc(), m.cv_accuracy());
+                m.train_rows() > 0 ? m.train_rows() : m.svm().num_training_rows(), m.train_frames(), m.c(), m.gamma(), m.cv_auc(), m.cv_accuracy());
   }
   std::printf("unary-models: %zu models, %.1f s\n", items->size(), summary->seconds);
   return 0;
