@@ -23,6 +23,7 @@ DEB_PACKAGES := \
   libeigen3-dev \
   libsvm-dev \
   liblinear-dev \
+  libceres-dev \
   libmatio-dev libhdf5-dev \
   nlohmann-json3-dev \
   libgtest-dev libgmock-dev libbenchmark-dev \

@@ -1,0 +1,7 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+add_library(hs_crf_test_util STATIC random_graph.cc)
+target_link_libraries(hs_crf_test_util PUBLIC hs_crf)
+add_executable(crf_test scene_graph_test.cc)
+target_link_libraries(crf_test PRIVATE hs_crf_test_util GTest::gtest_main)
+gtest_discover_tests(crf_test)
