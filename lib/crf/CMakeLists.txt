@@ -5,5 +5,6 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED)
 add_library(hs_crf STATIC
   scene_graph.cc
+  potentials.cc
 )
 target_link_libraries(hs_crf PUBLIC hs_core hs_geometry hs_schemas Eigen3::Eigen PRIVATE Ceres::ceres)
