@@ -1,8 +1,11 @@
 // hs-eval: measurements of an experiment's stored results, as JSON (--json) or a short text.
 #include <cstdio>
 
+#include <fmt/format.h>
+
 #include "cmd/common.h"
 #include "lib/core/logging.h"
+#include "lib/pipeline/crf_evaluation.h"
 #include "lib/pipeline/evaluate.h"
 #include "lib/pipeline/unary_evaluation.h"
 
@@ -21,7 +24,10 @@ int main(int argc, char** argv) {
       "  unaries  accuracy of each unary alone on the ground-truth cuboids (segmentation,\n"
       "           geometry, their learned combination), scene accuracy and superpixel pixel\n"
       "           accuracy, with per-class figures and confusion matrices (--json)\n"
-      "Not built yet: detections (the CRF).\n"
+      "  table1   the paper's Table 1: object and scene accuracy of every CRF configuration on\n"
+      "           the ground-truth cuboids, beside the paper's figures (after hs-train-crf and\n"
+      "           hs-score)\n"
+      "Not built yet: detection precision/recall/F1 and AP (Tables 2-3).\n"
       "Example:\n"
       "  hs-eval layout --experiment experiments/demo/experiment.pbtxt --cache cache --json",
       "hs-eval"};
@@ -39,6 +45,7 @@ int main(int argc, char** argv) {
   auto* recall = app.add_subcommand("recall", "base recall of the candidates against K");
   auto* proposals = app.add_subcommand("proposals", "segment and cuboid quality of the proposals");
   auto* unaries = app.add_subcommand("unaries", "accuracy of the unaries alone");
+  auto* table1 = app.add_subcommand("table1", "Table 1: CRF label accuracy on ground-truth cuboids");
   std::string svg_path;
   recall->add_option("--svg", svg_path, "also write the recall curves to this SVG file");
   CLI11_PARSE(app, argc, argv);
@@ -130,6 +137,27 @@ int main(int argc, char** argv) {
           std::printf("    %-14s %5d  seg %5.1f%%  geo %5.1f%%  both %5.1f%%\n",
                       e->classes[l].c_str(), e->class_count[l], 100 * e->per_class[l].segmentation,
                       100 * e->per_class[l].geometry, 100 * e->per_class[l].seg_geo);
+    }
+    return 0;
+  }
+  if (*table1) {
+    auto t = hs::EvaluateTable1(context);
+    if (!t.ok()) return hs::cmd::Report(kProgram, t.status());
+    if (json) {
+      std::printf("%s\n", hs::ToJson(*t).c_str());
+    } else {
+      auto percent = [](const std::optional<double>& v) {
+        return v ? fmt::format("{:6.2f}", 100 * *v) : std::string("     -");
+      };
+      std::printf("table1: %d %s frames; object and scene accuracy (%%), paper (NYUv2) beside\n",
+                  t->frames, t->split.c_str());
+      std::printf("  %-32s %7s %7s   %7s %7s  %9s\n", "configuration", "objects", "scenes",
+                  "paper", "paper", "certified");
+      for (const hs::Table1Row& r : t->rows)
+        std::printf("  %-32s %7s %7s   %7s %7s  %8.1f%%\n", r.name.c_str(),
+                    percent(r.objects).c_str(), percent(r.scenes).c_str(),
+                    percent(r.paper_objects).c_str(), percent(r.paper_scenes).c_str(),
+                    r.scenes_solved > 0 ? 100.0 * r.certified / r.scenes_solved : 0.0);
     }
     return 0;
   }

@@ -67,6 +67,21 @@ if grep -q '^features' "$exp" && [ "$ranked" = 1 ]; then
     echo "(no descriptor or unary models: features skipped)"
   fi
 fi
+# The CRF: the context tables and the weights of every configuration (hs-train-crf), then the MAP
+# labels (hs-score). A CRF taken from another experiment (crf.model_from) needs that one run first.
+crf=0
+if [ "$unaries" = 1 ] && grep -q '^crf' "$exp"; then
+  echo "== hs-train-crf =="
+  crf=1
+  "$bin/hs-train-crf" --experiment "$exp" --cache "$cache" > "$out/crf-models.txt" || crf=0
+  cat "$out/crf-models.txt"
+  if [ "$crf" = 1 ]; then
+    echo "== hs-score =="
+    "$bin/hs-score" --experiment "$exp" --cache "$cache" -q
+  else
+    echo "(no CRF models: scores skipped)"
+  fi
+fi
 echo "== hs-eval layout =="
 "$bin/hs-eval" layout --experiment "$exp" --cache "$cache" --json | tee "$out/layout.json"
 if grep -q 'synth_truth' "$exp"; then
@@ -90,6 +105,11 @@ if [ "$unaries" = 1 ]; then
   echo "== hs-eval unaries =="
   "$bin/hs-eval" unaries --experiment "$exp" --cache "$cache" --json > "$out/unaries.json"
   "$bin/hs-eval" unaries --experiment "$exp" --cache "$cache"
+fi
+if [ "$crf" = 1 ]; then
+  echo "== hs-eval table1 =="
+  "$bin/hs-eval" table1 --experiment "$exp" --cache "$cache" --json > "$out/table1.json"
+  "$bin/hs-eval" table1 --experiment "$exp" --cache "$cache"
 fi
 echo "== hs-show =="
 for f in ${SHOW:-000001 000002 000003}; do

@@ -245,12 +245,23 @@ std::string FormatDoubleRoundTrip(double v) { return FormatRoundTrip(v); }
 std::string FormatFloatRoundTrip(float v) { return FormatRoundTrip(v); }
 
 Status ReadFileToString(const std::string& path, std::string* out) {
-  std::ifstream in(path, std::ios::binary);
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) return Status::NotFound(fmt::format("{}: cannot open file", path));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) return Status::IOError(fmt::format("{}: read failed", path));
-  *out = std::move(ss).str();
+  const std::streamoff size = in.tellg();
+  if (size < 0) {  // not seekable (a pipe): read it as a stream
+    in.clear();
+    in.seekg(0);
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    if (in.bad()) return Status::IOError(fmt::format("{}: read failed", path));
+    *out = std::move(ss).str();
+    return Status::OK();
+  }
+  // One read of the whole file (a stream copy reads it a few KiB at a time).
+  out->resize(static_cast<size_t>(size));
+  in.seekg(0);
+  if (size > 0 && !in.read(out->data(), size))
+    return Status::IOError(fmt::format("{}: read failed", path));
   return Status::OK();
 }
 

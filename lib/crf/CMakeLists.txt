@@ -5,6 +5,8 @@ find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED)
 add_library(hs_crf STATIC
   scene_graph.cc
+  map_inference.cc
   potentials.cc
+  learning.cc
 )
 target_link_libraries(hs_crf PUBLIC hs_core hs_geometry hs_schemas Eigen3::Eigen PRIVATE Ceres::ceres)

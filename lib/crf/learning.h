@@ -23,17 +23,20 @@
 // search), keeping the old w if Ceres does not improve on it. Every step is a descent step, so
 // the objective of the curve never increases.
 //
-// Duality gap (IterationRecord::duality_gap): F(w, lambda) - D(b), where b are the beliefs that
-// lambda implies (b_v ∝ exp((theta_v + loss_v - sum lambda_{v->a}) / eps), b_a ∝ exp((theta_a +
-// sum lambda_{v->a}) / eps)) made locally consistent: each factor belief gets the row and column
-// marginals of its node beliefs by the additive correction B + (p - B1) 1^T / C + 1 (q - B^T 1)^T / R,
-// then is mixed with p q^T by the smallest t in [0, 1] that makes it non-negative. D is the
-// Hazan-Urtasun dual of the relaxation with w eliminated,
+// Duality gap (IterationRecord::duality_gap): F(w, lambda) - D~(b), b a locally consistent
+// stand-in for the beliefs that lambda implies. Node beliefs are the implied ones, b_v ∝
+// exp((theta_v + loss_v - sum_a lambda_{v->a}) / eps); each factor's implied Gibbs belief B ∝
+// exp((theta_a + sum_v lambda_{v->a}) / eps), with marginals pb, qb, is mixed with a product:
+// B'' = (1 - t) B + t p_y q_y^T, t = 1 - min(min p / pb, min q / qb) the smallest weight for which
+// p_y = (p - (1 - t) pb) / t and q_y are distributions, so B'' has the node beliefs p, q as
+// marginals. D is the Hazan-Urtasun dual of the relaxation with w eliminated,
 //   D(b) = (1/N) sum_n [loss_n . b_n + eps H(b_n)] - |(1/N) sum_n Phi(b_n) - d|^2 / (2 c),
-// H the entropy summed over every region (c_r = 1), Phi(b) the expected features. By weak
-// duality F(w, lambda) >= min F >= D(b) for any w, lambda, so the gap is >= 0 (up to rounding),
-// bounds how far F is from its minimum, and goes to 0 at the joint optimum (where the implied
-// beliefs are consistent and w = -(Phi - d) / c).
+// H the entropy summed over every region (c_r = 1), Phi(b) the expected features; D~ replaces
+// each H(B'') by its concavity lower bound (1 - t) H(B) + t (H(p_y) + H(q_y)), which needs no
+// per-entry logarithm (H(B) is analytic in the Gibbs form). By weak duality F(w, lambda) >=
+// min F >= D(b) >= D~(b) for any w and lambda, so the gap is >= 0 (up to rounding) and bounds
+// how far F is from its minimum; at the joint optimum the implied beliefs are consistent (t = 0)
+// and w = -(Phi - d) / c, so it goes to 0.
 //
 // Numerics: double precision. Factor terms use the cost trick: exp tables exp((theta_a -
 // max theta_a) / eps) once per scene and weight vector, messages exponentiated max-shifted,

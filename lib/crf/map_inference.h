@@ -38,6 +38,7 @@ struct MapOptions {
   double plateau_tolerance = 1e-7;  // stop sweeping a node when the dual drops less than this
                                     // (relative) over plateau_sweeps sweeps
   int plateau_sweeps = 5;
+  double stall_fraction = 0.01;  // ... or less than this fraction of the remaining gap (then branch)
 };
 
 struct MapResult {

@@ -18,6 +18,8 @@ add_library(hs_pipeline STATIC
   unary_models_stage.cc
   features_stage.cc
   unary_evaluation.cc
+  crf_stage.cc
+  crf_evaluation.cc
   synth_job.cc
 )
-target_link_libraries(hs_pipeline PUBLIC hs_eval hs_learn hs_features hs_segment hs_boundary hs_synth hs_io hs_geometry hs_store hs_core)
+target_link_libraries(hs_pipeline PUBLIC hs_crf hs_eval hs_learn hs_features hs_segment hs_boundary hs_synth hs_io hs_geometry hs_store hs_core)

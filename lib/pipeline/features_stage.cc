@@ -247,4 +247,14 @@ StatusOr<StageRunSummary> RunFeaturesStage(const StageContext& context) {
   return summary;
 }
 
+StatusOr<std::vector<holiscene::FrameUnaries>> ReadFeatureFrames(ArtifactStore& store,
+                                                                 const StageKey& features) {
+  HS_RETURN_IF_ERROR(RequireComplete(store, features));
+  HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, features));
+  std::vector<holiscene::FrameUnaries> out(items.size());
+  for (size_t i = 0; i < items.size(); ++i)
+    HS_RETURN_IF_ERROR(store.Get(features.ItemKey(items[i]), &out[i]));
+  return out;
+}
+
 }  // namespace hs

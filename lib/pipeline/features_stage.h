@@ -15,6 +15,8 @@
 // unary-models. Thread-safety: as RunPerFrameStage.
 #pragma once
 
+#include <vector>
+
 #include "lib/pipeline/stage_context.h"
 #include "schemas/unaries.pb.h"
 
@@ -24,5 +26,9 @@ inline constexpr int kFeaturesCodeVersion = 1;
 
 StatusOr<StageKey> FeaturesStageKey(const StageContext& context);
 StatusOr<StageRunSummary> RunFeaturesStage(const StageContext& context);
+
+// Every frame of a complete features stage, in item order.
+StatusOr<std::vector<holiscene::FrameUnaries>> ReadFeatureFrames(ArtifactStore& store,
+                                                                 const StageKey& features);
 
 }  // namespace hs

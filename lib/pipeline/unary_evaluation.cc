@@ -22,14 +22,6 @@ struct GtRow {
   int label = 0;                // 0-based class
 };
 
-StatusOr<std::vector<holiscene::FrameUnaries>> ReadFeatures(ArtifactStore& store, const StageKey& key) {
-  HS_RETURN_IF_ERROR(RequireComplete(store, key));
-  HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, key));
-  std::vector<holiscene::FrameUnaries> out(items.size());
-  for (size_t i = 0; i < items.size(); ++i) HS_RETURN_IF_ERROR(store.Get(key.ItemKey(items[i]), &out[i]));
-  return out;
-}
-
 Status GtRows(const holiscene::FrameUnaries& f, int classes, const std::string& where,
               std::vector<GtRow>* rows) {
   for (const holiscene::CuboidUnaries& u : f.truth()) {
@@ -97,7 +89,7 @@ ScoreCombination FitScoreCombination(const std::vector<std::vector<float>>& seg,
 StatusOr<UnaryEvaluation> EvaluateUnaries(const StageContext& context) {
   ArtifactStore& store = *context.store;
   HS_ASSIGN_OR_RETURN(StageKey key, FeaturesStageKey(context));
-  HS_ASSIGN_OR_RETURN(std::vector<holiscene::FrameUnaries> frames, ReadFeatures(store, key));
+  HS_ASSIGN_OR_RETURN(std::vector<holiscene::FrameUnaries> frames, ReadFeatureFrames(store, key));
   holiscene::UnaryClasses classes;
   HS_RETURN_IF_ERROR(store.Get(key.ItemKey("@classes"), &classes));
   const int c = classes.objects_size(), s = classes.scenes_size();
@@ -119,7 +111,7 @@ StatusOr<UnaryEvaluation> EvaluateUnaries(const StageContext& context) {
     HS_ASSIGN_OR_RETURN(std::unique_ptr<OtherExperiment> other,
                         LoadOtherExperiment(context, "unary_models.model_from", from));
     HS_ASSIGN_OR_RETURN(StageKey other_key, FeaturesStageKey(other->context));
-    auto other_frames = ReadFeatures(store, other_key);
+    auto other_frames = ReadFeatureFrames(store, other_key);
     if (!other_frames.ok())
       return other_frames.status().WithContext(
           "unary_models.model_from: run hs-extract features on " + from + " first");

@@ -1,0 +1,57 @@
+// hs-train-crf: the holistic CRF's context tables and the weights of every configuration
+// (stages "crf-tables" and "crf-model").
+#include <cstdio>
+
+#include "cmd/common.h"
+#include "lib/core/logging.h"
+#include "lib/pipeline/crf_stage.h"
+#include "schemas/crf.pb.h"
+
+int main(int argc, char** argv) {
+  constexpr char kProgram[] = "hs-train-crf";
+  CLI::App app{
+      "hs-train-crf: learn the holistic CRF (Lin et al. 2013, Sec. 4) on the training split:\n"
+      "  the context tables (scene-object, object-object, close-to, on-top-of) counted on the\n"
+      "  ground-truth cuboids, then the weights of every configuration (the experiment's\n"
+      "  crf.configurations, or the paper's Table 1 and 2 rows) by primal-dual structured\n"
+      "  prediction (Hazan & Urtasun 2010), the weight step by Ceres' L-BFGS, C and epsilon\n"
+      "  chosen on a validation part of the training split. Each configuration is its own stage\n"
+      "  key; a run that is stopped continues from its last checkpoint and ends at the same\n"
+      "  weights. Reads: features. Writes: crf-tables, crf-model.\n"
+      "Example:\n"
+      "  hs-train-crf --experiment experiments/demo/experiment.pbtxt --cache cache",
+      "hs-train-crf"};
+  hs::cmd::CommonFlags flags;
+  hs::cmd::AddCommonFlags(app, &flags);
+  std::string experiment_path;
+  int threads = -1;
+  std::vector<std::string> only;
+  app.add_option("--experiment", experiment_path, "experiment.pbtxt")->required();
+  app.add_option("--threads", threads, "threads (default: runtime.threads, 0 = all cores)");
+  app.add_option("--configuration", only, "train only these configurations (by name)");
+  CLI11_PARSE(app, argc, argv);
+  hs::InitLogging(flags.verbosity);
+
+  auto session = hs::cmd::OpenExperiment(app, flags, experiment_path, /*create=*/true, threads);
+  if (!session.ok()) return hs::cmd::Report(kProgram, session.status());
+  const hs::StageContext& context = (*session)->context;
+  auto summaries = hs::RunCrfTrainingStages(context, only);
+  if (!summaries.ok()) return hs::cmd::Report(kProgram, summaries.status());
+  for (const hs::StageRunSummary& s : *summaries) {
+    if (s.key.stage != "crf-model") {
+      hs::cmd::PrintStageSummary(s, "tables");
+      continue;
+    }
+    holiscene::CrfModel m;
+    if (!context.store->Get(s.key.ItemKey("model"), &m).ok()) continue;
+    std::printf("%-32s %-10s %s  C %g eps %g, %d iterations%s, %d frames, %.1f s\n",
+                m.configuration().c_str(), m.on().c_str(), s.cache_hit ? "(cache hit)" : "",
+                m.c(), m.epsilon(), m.curve_size(), m.converged() ? " (converged)" : "",
+                m.train_frames(), s.seconds);
+    std::printf("  weights:");
+    for (int i = 0; i < m.weights_size(); ++i)
+      std::printf(" %s %.4g", m.weight_names(i).c_str(), m.weights(i));
+    std::printf("\n");
+  }
+  return 0;
+}

@@ -1,0 +1,127 @@
+#include "lib/pipeline/crf_evaluation.h"
+
+#include <map>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "lib/pipeline/crf_stage.h"
+#include "lib/pipeline/features_stage.h"
+#include "lib/pipeline/frame_data.h"
+
+namespace hs {
+namespace {
+
+// The paper's Table 1 (NYUv2, ground-truth cuboids), where it gives a figure.
+std::optional<double> PaperObjects(const std::string& name) {
+  static const std::map<std::string, double> figures = {
+      {"segmentation only", 0.5446}, {"geometry only", 0.4285}, {"seg. + geo.", 0.5902},
+      {"all combined", 0.6049}};
+  auto it = figures.find(name);
+  return it == figures.end() ? std::nullopt : std::optional<double>(it->second);
+}
+
+std::optional<double> PaperScenes(const std::string& name) {
+  static const std::map<std::string, double> figures = {{"scene appearance only", 0.5520},
+                                                        {"all combined", 0.5872}};
+  auto it = figures.find(name);
+  return it == figures.end() ? std::nullopt : std::optional<double>(it->second);
+}
+
+}  // namespace
+
+StatusOr<Table1> EvaluateTable1(const StageContext& context) {
+  ArtifactStore& store = *context.store;
+  Table1 table;
+  table.split = context.experiment->eval().split();
+  if (table.split != "test" && table.split != "train" && table.split != "all")
+    return Status::InvalidArgument(
+        fmt::format("eval.split: '{}' (expected \"test\", \"train\" or \"all\")", table.split));
+  HS_ASSIGN_OR_RETURN(const CrfStageKeys keys, CrfKeys(context));
+  HS_ASSIGN_OR_RETURN(std::vector<holiscene::FrameUnaries> frames,
+                      ReadFeatureFrames(store, keys.features));
+  std::vector<const holiscene::FrameUnaries*> eval;
+  for (const auto& f : frames)
+    if (table.split == "all" || f.split() == table.split) eval.push_back(&f);
+  table.frames = static_cast<int>(eval.size());
+  for (const CrfStageKeys::Entry& e : keys.configurations) {
+    const crf::Configuration& config = e.configuration;
+    if (config.on_candidates) continue;
+    if (!RequireComplete(store, e.scores).ok())
+      return Status::FailedPrecondition(fmt::format(
+          "crf-scores \"{}\" ({}) is not complete: run hs-train-crf and hs-score first", config.name,
+          e.scores.ToString()));
+    holiscene::CrfModel model;
+    HS_RETURN_IF_ERROR(store.Get(e.model.ItemKey("model"), &model));
+    Table1Row row;
+    row.name = config.name;
+    row.paper_objects = PaperObjects(config.name);
+    row.paper_scenes = PaperScenes(config.name);
+    row.weight_names.assign(model.weight_names().begin(), model.weight_names().end());
+    row.weights.assign(model.weights().begin(), model.weights().end());
+    row.c = model.c();
+    row.epsilon = model.epsilon();
+    row.iterations = model.curve_size();
+    row.converged = model.converged();
+    int correct = 0, scenes_right = 0;
+    for (const holiscene::FrameUnaries* f : eval) {
+      holiscene::FrameLabels labels;
+      const std::string key = e.scores.ItemKey(f->frame_id());
+      HS_RETURN_IF_ERROR(store.Get(key, &labels));
+      if (labels.results_size() != 1)
+        return Status::Corruption(fmt::format("{}: {} results for a truth configuration", key,
+                                              labels.results_size()));
+      const holiscene::LabelsAtK& r = labels.results(0);
+      if (r.labels_size() != r.objects_size())
+        return Status::Corruption(key + ": labels and objects of different counts");
+      ++row.scenes_solved;
+      row.certified += r.certified();
+      for (int i = 0; i < r.labels_size(); ++i) {
+        if (r.objects(i) < 0 || r.objects(i) >= f->truth_size())
+          return Status::Corruption(fmt::format("{}: object {} is not a ground-truth cuboid", key,
+                                                r.objects(i)));
+        ++row.cuboids;
+        correct += r.labels(i) == f->truth(r.objects(i)).true_class();
+      }
+      if (config.HasSceneVariable() && f->true_scene() >= 0) {
+        ++row.scene_frames;
+        scenes_right += r.scene() == f->true_scene();
+      }
+    }
+    if (config.HasObjectVariables() && row.cuboids > 0) row.objects = double(correct) / row.cuboids;
+    if (config.HasSceneVariable() && row.scene_frames > 0)
+      row.scenes = double(scenes_right) / row.scene_frames;
+    table.rows.push_back(std::move(row));
+  }
+  if (table.rows.empty())
+    return Status::InvalidArgument("crf: the experiment has no configuration on \"truth\"");
+  return table;
+}
+
+std::string ToJson(const Table1& table) {
+  using nlohmann::json;
+  auto optional = [](const std::optional<double>& v) { return v ? json(*v) : json(nullptr); };
+  json rows = json::array();
+  for (const Table1Row& r : table.rows) {
+    json weights = json::object();
+    for (size_t i = 0; i < r.weights.size() && i < r.weight_names.size(); ++i)
+      weights[r.weight_names[i]] = r.weights[i];
+    rows.push_back({{"name", r.name},
+                    {"objects", optional(r.objects)},
+                    {"scenes", optional(r.scenes)},
+                    {"paper", {{"objects", optional(r.paper_objects)},
+                               {"scenes", optional(r.paper_scenes)}}},
+                    {"cuboids", r.cuboids},
+                    {"scene_frames", r.scene_frames},
+                    {"certified", r.scenes_solved > 0 ? double(r.certified) / r.scenes_solved : 0.0},
+                    {"weights", weights},
+                    {"c", r.c},
+                    {"epsilon", r.epsilon},
+                    {"iterations", r.iterations},
+                    {"converged", r.converged}});
+  }
+  json j = {{"split", table.split}, {"frames", table.frames}, {"configs", rows}};
+  return j.dump(2);
+}
+
+}  // namespace hs
