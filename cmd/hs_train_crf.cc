@@ -25,17 +25,17 @@ int main(int argc, char** argv) {
   hs::cmd::AddCommonFlags(app, &flags);
   std::string experiment_path;
   int threads = -1;
-  std::vector<std::string> only;
+  hs::CrfTrainingOptions options;
   app.add_option("--experiment", experiment_path, "experiment.pbtxt")->required();
   app.add_option("--threads", threads, "threads (default: runtime.threads, 0 = all cores)");
-  app.add_option("--configuration", only, "train only these configurations (by name)");
+  app.add_option("--configuration", options.only, "train only these configurations (by name)");
   CLI11_PARSE(app, argc, argv);
   hs::InitLogging(flags.verbosity);
 
   auto session = hs::cmd::OpenExperiment(app, flags, experiment_path, /*create=*/true, threads);
   if (!session.ok()) return hs::cmd::Report(kProgram, session.status());
   const hs::StageContext& context = (*session)->context;
-  auto summaries = hs::RunCrfTrainingStages(context, only);
+  auto summaries = hs::RunCrfTrainingStages(context, options);
   if (!summaries.ok()) return hs::cmd::Report(kProgram, summaries.status());
   for (const hs::StageRunSummary& s : *summaries) {
     if (s.key.stage != "crf-model") {

@@ -26,6 +26,9 @@ using Eigen::VectorXd;
 // such entries are recomputed by a direct log-sum-exp.
 constexpr double kTiny = 1e-280;
 
+// Scaling vectors above this are treated as out of range (their products could overflow).
+constexpr double kHuge = 1e150;
+
 // Sinkhorn steps that bring a factor's Gibbs belief toward its node beliefs for the duality gap.
 constexpr int kSinkhornSteps = 2;
 
@@ -521,6 +524,7 @@ void EvaluateScene(const TrainingScene& scene, const SceneIndex& ix, const Scene
         Q.col(q) = pc(q);
       }
       EY = M;
+      Yv = uc;
       for (int step = 0;; ++step) {
         X = (EY.array() >= kTiny).select(P.array() / EY.array(), 0.0).matrix();
         EtX.noalias() = f.exp.transpose() * X;
@@ -528,7 +532,6 @@ void EvaluateScene(const TrainingScene& scene, const SceneIndex& ix, const Scene
         Yv = (EtX.array() >= kTiny).select(Q.array() / EtX.array(), 0.0).matrix();
         EY.noalias() = f.exp * Yv;
       }
-      if (kSinkhornSteps == 0) Yv = uc;
       Pm = X.cwiseProduct(EY);
       Qm = Yv.cwiseProduct(EtX);
       W.noalias() = f.exp_theta * Yv;
@@ -538,8 +541,10 @@ void EvaluateScene(const TrainingScene& scene, const SceneIndex& ix, const Scene
       scale.resize(n);
       for (int q = 0; q < n; ++q) {
         double hb = 0, m = 0;
-        if (inv_z[q] > 0) m = Pm.col(q).sum();
-        if (m > 0) {
+        if (inv_z[q] > 0 && X.col(q).allFinite() && Yv.col(q).allFinite() &&
+            X.col(q).maxCoeff() < kHuge && Yv.col(q).maxCoeff() < kHuge)
+          m = Pm.col(q).sum();
+        if (m > 0 && std::isfinite(m)) {
           pb = Pm.col(q) / m;
           qb = Qm.col(q) / m;
           hb = -X.col(q).dot(W.col(q)) / m * inv_eps;
@@ -547,7 +552,15 @@ void EvaluateScene(const TrainingScene& scene, const SceneIndex& ix, const Scene
             if (pb[r] > 0) hb -= pb[r] * std::log(X(r, q) / m);
           for (int c = 0; c < C; ++c)
             if (qb[c] > 0) hb -= qb[c] * std::log(Yv(c, q));
+          if (!std::isfinite(hb)) m = 0;
         } else {
+          m = 0;
+        }
+        if (m == 0) {
+          // Scaling vectors out of range (tables of a huge dynamic range at small eps): the
+          // explicit Gibbs belief and its entropy by logarithms instead.
+          X.col(q).setZero();
+          Yv.col(q).setZero();
           DirectFactor(f.theta, lr(q), lc(q), eps, inv_eps, &belief);
           pb = belief.rowwise().sum();
           qb = belief.colwise().sum().transpose();
@@ -612,8 +625,6 @@ class Problem {
     d_ /= N;
     values_.resize(N);
   }
-
-  const SceneIndex& index(int n) const { return index_[n]; }
 
   // Exponentiates these messages for the sweeps and evaluations that follow; they must outlive
   // them and change only through Sweep.
@@ -803,10 +814,9 @@ StatusOr<LearningState> LearnWeights(const std::vector<TrainingScene>& scenes,
 
   Problem problem(scenes, options);
   HS_RETURN_IF_ERROR(problem.Attach(&state.messages));
-  const double previous_at_start = state.curve.empty()
-                                       ? problem.Evaluate(state.weights, nullptr, nullptr)
-                                       : state.curve.back().objective;
-  double previous = previous_at_start;
+  // The objective before the next iteration, for the convergence test.
+  double previous = state.curve.empty() ? problem.Evaluate(state.weights, nullptr, nullptr)
+                                        : state.curve.back().objective;
 
   ceres::GradientProblemSolver::Options solver_options;
   solver_options.line_search_direction_type = ceres::LBFGS;

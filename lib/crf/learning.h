@@ -25,24 +25,28 @@
 //
 // Duality gap (IterationRecord::duality_gap): F(w, lambda) - D~(b), b a locally consistent
 // stand-in for the beliefs that lambda implies. Node beliefs are the implied ones, b_v ∝
-// exp((theta_v + loss_v - sum_a lambda_{v->a}) / eps); each factor's implied Gibbs belief B ∝
-// exp((theta_a + sum_v lambda_{v->a}) / eps), with marginals pb, qb, is mixed with a product:
-// B'' = (1 - t) B + t p_y q_y^T, t = 1 - min(min p / pb, min q / qb) the smallest weight for which
-// p_y = (p - (1 - t) pb) / t and q_y are distributions, so B'' has the node beliefs p, q as
-// marginals. D is the Hazan-Urtasun dual of the relaxation with w eliminated,
+// exp((theta_v + loss_v - sum_a lambda_{v->a}) / eps). Each factor's implied Gibbs belief
+// B ∝ exp((theta_a + sum_v lambda_{v->a}) / eps) is brought toward its node beliefs p, q by two
+// Sinkhorn steps (B' = diag(x) B diag(y), still of Gibbs form, so H(B') needs no per-entry
+// logarithm), then mixed with a product: B'' = (1 - t) B' + t p_y q_y^T, with t = 1 - min(min
+// p / pb, min q / qb) (pb, qb the marginals of B') the smallest weight for which p_y = (p - (1 - t)
+// pb) / t and q_y are distributions, so that B'' has marginals exactly p and q. D is the
+// Hazan-Urtasun dual of the relaxation with w eliminated,
 //   D(b) = (1/N) sum_n [loss_n . b_n + eps H(b_n)] - |(1/N) sum_n Phi(b_n) - d|^2 / (2 c),
 // H the entropy summed over every region (c_r = 1), Phi(b) the expected features; D~ replaces
-// each H(B'') by its concavity lower bound (1 - t) H(B) + t (H(p_y) + H(q_y)), which needs no
-// per-entry logarithm (H(B) is analytic in the Gibbs form). By weak duality F(w, lambda) >=
-// min F >= D(b) >= D~(b) for any w and lambda, so the gap is >= 0 (up to rounding) and bounds
-// how far F is from its minimum; at the joint optimum the implied beliefs are consistent (t = 0)
-// and w = -(Phi - d) / c, so it goes to 0.
+// each H(B'') by its concavity lower bound (1 - t) H(B') + t (H(p_y) + H(q_y)). By weak duality
+// F(w, lambda) >= min F >= D(b) >= D~(b) for any w and lambda, so the gap is >= 0 (up to
+// rounding) and bounds how far F is from its minimum; at the joint optimum the implied beliefs
+// are consistent (t = 0) and w = -(Phi - d) / c, so it goes to 0. (Where a scaling vector leaves
+// the range of doubles, at tiny eps, that factor uses B itself and logarithms instead.)
 //
 // Numerics: double precision. Factor terms use the cost trick: exp tables exp((theta_a -
-// max theta_a) / eps) once per scene and weight vector, messages exponentiated max-shifted,
-// u = exp((lambda - max lambda) / eps), so a factor's lse is a log of a bilinear form (and the
-// messages' mu a log of a mat-vec); where such a sum underflows (< 1e-280) the entry is computed
-// by a direct log-sum-exp instead.
+// max theta_a) / eps) once per weight vector for every distinct factor table (identical star or
+// pair-kind tables of different scenes, like the context tables, are computed once), messages
+// exponentiated max-shifted, u = exp((lambda - max lambda) / eps), so a factor's lse is the log of
+// a bilinear form (and a message's mu the log of a mat-vec); where such a sum underflows (<
+// 1e-280) the entry is computed by a direct log-sum-exp instead. Feature tables are used through
+// their nonzero rows only.
 //
 // Determinism: scenes are processed in parallel (ParallelFor over scenes) and their partial sums
 // reduced in scene order, so results are bit-identical for any thread count; L-BFGS restarts
@@ -81,8 +85,9 @@ struct LearningOptions {
   int sweeps = 2;
   // Maximum L-BFGS iterations of one weight step, >= 0 (0: the weights never move). Default 30.
   int lbfgs_max_iterations = 30;
-  // Ceres' function_tolerance for the weight step (relative cost change of one L-BFGS step).
-  // Default 1e-9.
+  // Ceres' function_tolerance for the weight step: L-BFGS stops when one step changes F by less
+  // than this times |F|. F holds large w-independent entropy terms (about 800 per scene at
+  // K = 15), so Ceres' 1e-6 would stop far too early. >= 0. Default 1e-9.
   double lbfgs_function_tolerance = 1e-9;
   // Converged when an outer iteration lowers the objective by less than tolerance * max(1,
   // |previous objective|), >= 0. Default 1e-7.

@@ -15,8 +15,11 @@
 // parent's messages and pruning branches whose bound cannot beat the best score.
 //
 // Conventions: the potentials are shaped as ScenePotentials documents and finite. Messages are
-// passed in float for speed; bounds, scores and the returned max-marginals are double. The sweep
-// order is y_0 .. y_{K-1}, then s, so a scene without pairs (a tree) is exact after one sweep.
+// passed in float for speed (AVX2 when the CPU has it, else SSE2; results are identical), then in
+// double for the last few sweeps once the float dual is about to certify, since float noise alone
+// exceeds gap_tolerance at K ~ 15. Bounds, scores and the returned max-marginals are double. The
+// sweep order is y_0 .. y_{K-1}, then s (the design note sweeps s first; objects first makes a
+// scene without pairs, a tree, exact after one sweep).
 //
 // Thread-safety: pure functions, deterministic (no randomness, no threads), safe to call
 // concurrently.

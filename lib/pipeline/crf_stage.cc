@@ -58,6 +58,13 @@ Status CheckGrid(const std::vector<double>& values, const char* field) {
   return Status::OK();
 }
 
+std::vector<double> CValues(const holiscene::CrfLearningConfig& lc) {
+  return GridOr(lc.c_values(), {0.001, 0.01});
+}
+std::vector<double> EpsilonValues(const holiscene::CrfLearningConfig& lc) {
+  return GridOr(lc.epsilon_values(), {1, 0.1});
+}
+
 crf::LearningOptions OptionsOf(const holiscene::CrfLearningConfig& config, double c, double epsilon,
                                int threads) {
   crf::LearningOptions o;
@@ -230,8 +237,10 @@ std::vector<crf::IterationRecord> CurveFromProto(
 // checkpoint says which cells are done and the state of the run in progress.
 class CheckpointedLearning {
  public:
-  CheckpointedLearning(ArtifactStore& store, const StageKey& key, std::string name)
-      : store_(store), key_(key.ItemKey("@checkpoint")), name_(std::move(name)) {}
+  CheckpointedLearning(ArtifactStore& store, const StageKey& key, std::string name,
+                       std::function<void(int)> after_checkpoint = {})
+      : store_(store), key_(key.ItemKey("@checkpoint")), name_(std::move(name)),
+        after_checkpoint_(std::move(after_checkpoint)) {}
 
   Status Load() {
     const Status s = store_.Get(key_, &checkpoint_);
@@ -288,7 +297,9 @@ class CheckpointedLearning {
     checkpoint_.clear_messages();
     checkpoint_.clear_curve();
     checkpoint_.set_converged(false);
-    return store_.Put(key_, checkpoint_);
+    HS_RETURN_IF_ERROR(store_.Put(key_, checkpoint_));
+    if (after_checkpoint_) after_checkpoint_(++saved_);
+    return Status::OK();
   }
 
   Status Remove() {
@@ -300,6 +311,11 @@ class CheckpointedLearning {
 
  private:
   Status Save(const crf::LearningState& s) {
+    HS_RETURN_IF_ERROR(Write(s));
+    if (after_checkpoint_) after_checkpoint_(++saved_);
+    return Status::OK();
+  }
+  Status Write(const crf::LearningState& s) {
     checkpoint_.set_iteration(s.iteration);
     checkpoint_.clear_weights();
     for (double w : s.weights) checkpoint_.add_weights(w);
@@ -314,6 +330,8 @@ class CheckpointedLearning {
   std::string key_;
   std::string name_;
   holiscene::CrfCheckpoint checkpoint_;
+  std::function<void(int)> after_checkpoint_;
+  int saved_ = 0;
 };
 
 bool InValidation(uint64_t seed, const std::string& frame, double fraction) {
@@ -323,7 +341,8 @@ bool InValidation(uint64_t seed, const std::string& frame, double fraction) {
 StatusOr<std::unique_ptr<holiscene::CrfModel>> LearnModel(
     const StageContext& context, const CrfStageKeys::Entry& entry,
     const holiscene::ContextTables& tables,
-    const std::vector<const holiscene::FrameUnaries*>& train, const StageKey& features) {
+    const std::vector<const holiscene::FrameUnaries*>& train, const StageKey& features,
+    const std::function<void(int)>& after_checkpoint) {
   const holiscene::CrfConfig& crf = context.experiment->crf();
   const holiscene::CrfLearningConfig& lc = crf.learning();
   const Configuration& config = entry.configuration;
@@ -333,13 +352,11 @@ StatusOr<std::unique_ptr<holiscene::CrfModel>> LearnModel(
     return Status::FailedPrecondition(fmt::format(
         "crf-model \"{}\": no training frame has what it needs (ground-truth cuboids, or a known "
         "scene type)", config.name));
-  const std::vector<double> cs = GridOr(lc.c_values(), {0.001, 0.01});
-  const std::vector<double> epsilons = GridOr(lc.epsilon_values(), {1, 0.1});
-  HS_RETURN_IF_ERROR(CheckGrid(cs, "c_values"));
-  HS_RETURN_IF_ERROR(CheckGrid(epsilons, "epsilon_values"));
+  const std::vector<double> cs = CValues(lc);
+  const std::vector<double> epsilons = EpsilonValues(lc);
   const crf::MapOptions map_options = MapOptionsOf(crf.inference());
 
-  CheckpointedLearning learning(*context.store, entry.model, config.name);
+  CheckpointedLearning learning(*context.store, entry.model, config.name, after_checkpoint);
   HS_RETURN_IF_ERROR(learning.Load());
   auto model = std::make_unique<holiscene::CrfModel>();
   double best_c = cs[0], best_epsilon = epsilons[0];
@@ -484,11 +501,12 @@ StatusOr<CrfStageKeys> CrfKeys(const StageContext& context) {
 }
 
 StatusOr<std::vector<StageRunSummary>> RunCrfTrainingStages(const StageContext& context,
-                                                            const std::vector<std::string>& only) {
+                                                            const CrfTrainingOptions& options) {
   ArtifactStore& store = *context.store;
   const holiscene::CrfConfig& crf = context.experiment->crf();
   HS_ASSIGN_OR_RETURN(const CrfStageKeys keys, CrfKeys(context));
-  HS_ASSIGN_OR_RETURN(std::vector<const CrfStageKeys::Entry*> selected, Selected(keys, only));
+  HS_ASSIGN_OR_RETURN(std::vector<const CrfStageKeys::Entry*> selected,
+                      Selected(keys, options.only));
   std::vector<StageRunSummary> summaries;
   if (!crf.model_from().empty()) {
     HS_RETURN_IF_ERROR(RequireModelFrom(store, keys.tables, crf.model_from()));
@@ -501,6 +519,8 @@ StatusOr<std::vector<StageRunSummary>> RunCrfTrainingStages(const StageContext& 
     }
     return summaries;
   }
+  HS_RETURN_IF_ERROR(CheckGrid(CValues(crf.learning()), "c_values"));
+  HS_RETURN_IF_ERROR(CheckGrid(EpsilonValues(crf.learning()), "epsilon_values"));
   HS_RETURN_IF_ERROR(RequireComplete(store, keys.features));
   // Read the features once, and only when something is to be learned.
   std::vector<holiscene::FrameUnaries> frames;
@@ -570,7 +590,8 @@ StatusOr<std::vector<StageRunSummary>> RunCrfTrainingStages(const StageContext& 
             [&](const std::string&) -> StatusOr<std::unique_ptr<google::protobuf::Message>> {
               HS_ASSIGN_OR_RETURN(train, training_frames());
               HS_ASSIGN_OR_RETURN(std::unique_ptr<holiscene::CrfModel> model,
-                                  LearnModel(context, *e, tables, train, keys.features));
+                                  LearnModel(context, *e, tables, train, keys.features,
+                                             options.after_checkpoint));
               return std::unique_ptr<google::protobuf::Message>(std::move(model));
             },
             runner));

@@ -23,6 +23,7 @@
 // Thread-safety: as RunPerFrameStage.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -50,10 +51,18 @@ struct CrfStageKeys {
 };
 StatusOr<CrfStageKeys> CrfKeys(const StageContext& context);
 
-// hs-train-crf: the tables, then the model of every configuration (or of those named in
-// `only`; an unknown name is InvalidArgument). One summary per stage run.
+struct CrfTrainingOptions {
+  // Train only the configurations of these names (an unknown name is InvalidArgument).
+  std::vector<std::string> only;
+  // Called after every checkpoint is committed, with how many this run has written (tests use
+  // it to kill the process there).
+  std::function<void(int)> after_checkpoint;
+};
+
+// hs-train-crf: the tables, then the model of every configuration (or of those named). One
+// summary per stage run.
 StatusOr<std::vector<StageRunSummary>> RunCrfTrainingStages(const StageContext& context,
-                                                            const std::vector<std::string>& only = {});
+                                                            const CrfTrainingOptions& options = {});
 
 // hs-score: the scores of every configuration (or of those named).
 StatusOr<std::vector<StageRunSummary>> RunCrfScoresStages(const StageContext& context,

@@ -6,14 +6,21 @@
 // rows it was trained on), and the features of a training frame are its fold's models' scores;
 // a stored model read back predicts what the features stage stored; models are identical when
 // trained twice, with 1 and with 2 threads; the unary evaluation's figures are fractions; a bad
-// config fails naming the field and writes nothing. Everything upstream is configured cheaply.
+// config fails naming the field and writes nothing. Then the CRF stages over those features:
+// tables, models and scores cache on a rerun, Table 1 reads them back, a training process killed
+// with SIGKILL after a checkpoint resumes to the same weights, bit for bit, as an uninterrupted
+// run, and bad CRF configs fail naming the field. Everything upstream is configured cheaply.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <csignal>
 #include <set>
 #include <string>
 #include <vector>
+
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 
@@ -22,6 +29,8 @@
 #include "lib/pipeline/boundary_stage.h"
 #include "lib/pipeline/dataset_stage.h"
 #include "lib/pipeline/descriptor_stage.h"
+#include "lib/pipeline/crf_evaluation.h"
+#include "lib/pipeline/crf_stage.h"
 #include "lib/pipeline/features_stage.h"
 #include "lib/pipeline/frame_data.h"
 #include "lib/pipeline/gt_cuboids_stage.h"
@@ -355,6 +364,199 @@ TEST_F(UnaryStagesTest, BadConfigFailsNamingTheFieldAndWritesNothing) {
     EXPECT_NE(run.status().message().find("features.match_iou"), std::string::npos)
         << run.status().message();
     EXPECT_TRUE(Values(**store, "features/").empty());
+  }
+}
+
+// A small CRF section: two ground-truth configurations and one on candidates.
+holiscene::CrfConfig SmallCrf() {
+  holiscene::CrfConfig crf;
+  auto add = [&](const std::string& name, const std::string& on, std::vector<std::string> p) {
+    holiscene::CrfConfiguration* c = crf.add_configurations();
+    c->set_name(name);
+    c->set_on(on);
+    for (const auto& x : p) c->add_potentials(x);
+  };
+  add("seg. + geo.", "truth", {"segmentation", "geometry"});
+  add("all combined", "truth", {"scene", "segmentation", "geometry", "scene-object",
+                                "object-object", "close-to", "on-top-of"});
+  add("candidates", "candidates", {"segmentation", "geometry", "ranking", "scene",
+                                   "scene-object", "object-object"});
+  holiscene::CrfLearningConfig& l = *crf.mutable_learning();
+  l.set_train_k(6);
+  l.add_c_values(0.01);
+  l.add_c_values(0.1);
+  l.add_epsilon_values(1);
+  l.set_validation_fraction(0.5);
+  l.set_outer_iterations(12);
+  l.set_tolerance(0);
+  l.set_checkpoint_every(2);
+  crf.mutable_inference()->add_k(3);
+  crf.mutable_inference()->add_k(6);
+  return crf;
+}
+
+TEST_F(UnaryStagesTest, CrfStagesLearnScoreCacheAndReadBack) {
+  auto store = StoreWithUpstream("crf");
+  ASSERT_TRUE(store.ok()) << store.status().ToString();
+  holiscene::ExperimentConfig e = *experiment_;
+  *e.mutable_crf() = SmallCrf();
+  const StageContext context = ContextFor(**store, e);
+  ASSERT_TRUE(RunUnaryStages(context).ok());
+  auto t0 = Clock::now();
+  auto trained = RunCrfTrainingStages(context);
+  ASSERT_TRUE(trained.ok()) << trained.status().ToString();
+  std::printf("[timing] crf training: %.1f s\n", SecondsSince(t0));
+  ASSERT_EQ(trained->size(), 4u);  // the tables and three models
+  for (const StageRunSummary& s : *trained) EXPECT_FALSE(s.cache_hit) << s.key.ToString();
+  auto scored = RunCrfScoresStages(context);
+  ASSERT_TRUE(scored.ok()) << scored.status().ToString();
+  ASSERT_EQ(scored->size(), 3u);
+  for (const StageRunSummary& s : *scored) EXPECT_EQ(s.computed, kFrames);
+  // Reruns are cache hits, and the checkpoints are gone.
+  auto again = RunCrfTrainingStages(context);
+  ASSERT_TRUE(again.ok());
+  for (const StageRunSummary& s : *again) EXPECT_TRUE(s.cache_hit) << s.key.ToString();
+  auto scored_again = RunCrfScoresStages(context);
+  ASSERT_TRUE(scored_again.ok());
+  for (const StageRunSummary& s : *scored_again) EXPECT_TRUE(s.cache_hit);
+  auto keys = CrfKeys(context);
+  ASSERT_TRUE(keys.ok());
+  for (const auto& entry : keys->configurations) {
+    EXPECT_FALSE(*(*store)->Contains(entry.model.ItemKey("@checkpoint"))) << entry.configuration.name;
+    holiscene::CrfModel model;
+    ASSERT_TRUE((*store)->Get(entry.model.ItemKey("model"), &model).ok());
+    EXPECT_EQ(model.weights_size(), static_cast<int>(entry.configuration.potentials.size()));
+    EXPECT_EQ(model.validation_size(), 2);  // the grid's two cells
+    EXPECT_GT(model.curve_size(), 0);
+    for (int i = 1; i < model.curve_size(); ++i)
+      EXPECT_LE(model.curve(i).objective(), model.curve(i - 1).objective() + 1e-9);
+  }
+  // The candidates' labels: one result per K, at most K labels, detections are objects.
+  const auto& candidates = keys->configurations[2];
+  holiscene::FrameUnaries frame;
+  ASSERT_TRUE((*store)->Get(keys->features.ItemKey("000001"), &frame).ok());
+  holiscene::FrameLabels labels;
+  ASSERT_TRUE((*store)->Get(candidates.scores.ItemKey("000001"), &labels).ok());
+  ASSERT_EQ(labels.results_size(), 2);
+  for (const holiscene::LabelsAtK& r : labels.results()) {
+    EXPECT_EQ(r.labels_size(), std::min(r.k(), frame.candidates_size()));
+    EXPECT_GE(r.scene(), 0);
+    for (const holiscene::Detection& d : r.detections()) {
+      EXPECT_GE(d.label(), 1);
+      EXPECT_EQ(r.labels(d.candidate()), d.label());
+    }
+  }
+  // Table 1 over the two ground-truth configurations.
+  auto table = EvaluateTable1(context);
+  ASSERT_TRUE(table.ok()) << table.status().ToString();
+  ASSERT_EQ(table->rows.size(), 2u);
+  EXPECT_EQ(table->rows[0].name, "seg. + geo.");
+  ASSERT_TRUE(table->rows[0].objects.has_value());
+  EXPECT_GE(*table->rows[0].objects, 0.0);
+  EXPECT_LE(*table->rows[0].objects, 1.0);
+  EXPECT_FALSE(table->rows[0].scenes.has_value());  // no scene variable
+  ASSERT_TRUE(table->rows[1].scenes.has_value());
+  EXPECT_GT(table->rows[1].cuboids, 0);
+  EXPECT_NE(ToJson(*table).find("\"configs\""), std::string::npos);
+}
+
+TEST_F(UnaryStagesTest, CrfTrainingKilledAfterACheckpointResumesToTheSameWeights) {
+  holiscene::ExperimentConfig e = *experiment_;
+  *e.mutable_crf() = SmallCrf();
+  const std::vector<std::string> only = {"all combined"};
+  // Uninterrupted.
+  std::string reference;
+  int reference_checkpoints = 0;
+  {
+    auto store = StoreWithUpstream("crf-reference");
+    ASSERT_TRUE(store.ok());
+    const StageContext context = ContextFor(**store, e);
+    ASSERT_TRUE(RunUnaryStages(context).ok());
+    ASSERT_TRUE(RunCrfTrainingStages(context, {only, [&](int) { ++reference_checkpoints; }}).ok());
+    auto keys = CrfKeys(context);
+    ASSERT_TRUE(keys.ok());
+    holiscene::CrfModel model;
+    ASSERT_TRUE((*store)->Get(keys->configurations[1].model.ItemKey("model"), &model).ok());
+    reference = model.SerializeAsString();
+  }
+  // Killed: a child process trains and is killed with SIGKILL right after its 9th checkpoint
+  // (inside the second grid cell's run: the first cell checkpoints every 2 of its 12 outer
+  // iterations, then once when it is done).
+  constexpr int kKilledAt = 9;
+  const std::string dir = dir_->Sub("crf-killed");
+  {
+    auto store = StoreWithUpstream("crf-killed");
+    ASSERT_TRUE(store.ok());
+    ASSERT_TRUE(RunUnaryStages(ContextFor(**store, e)).ok());
+  }
+  std::fflush(nullptr);
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    auto store = ArtifactStore::Open(dir);
+    if (!store.ok()) _exit(3);
+    CrfTrainingOptions options{only, [](int saved) {
+                                 if (saved == kKilledAt) raise(SIGKILL);
+                               }};
+    (void)RunCrfTrainingStages(ContextFor(**store, e), options);
+    _exit(4);  // not reached when the kill lands
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << "child status " << status;
+  auto store = ArtifactStore::Open(dir);
+  ASSERT_TRUE(store.ok());
+  const StageContext context = ContextFor(**store, e);
+  auto keys = CrfKeys(context);
+  ASSERT_TRUE(keys.ok());
+  const StageKey model_key = keys->configurations[1].model;
+  holiscene::CrfCheckpoint checkpoint;
+  ASSERT_TRUE((*store)->Get(model_key.ItemKey("@checkpoint"), &checkpoint).ok());
+  EXPECT_EQ(checkpoint.cells_done_size(), 1);
+  EXPECT_GT(checkpoint.iteration(), 0);
+  EXPECT_FALSE(*(*store)->Contains(model_key.ItemKey("model")));
+  int resumed_checkpoints = 0;
+  ASSERT_TRUE(RunCrfTrainingStages(context, {only, [&](int) { ++resumed_checkpoints; }}).ok());
+  // It went on from where it was killed: exactly the checkpoints after the 9th were written.
+  EXPECT_EQ(resumed_checkpoints + kKilledAt, reference_checkpoints);
+  holiscene::CrfModel model;
+  ASSERT_TRUE((*store)->Get(model_key.ItemKey("model"), &model).ok());
+  EXPECT_TRUE(model.SerializeAsString() == reference) << "the resumed model differs";
+}
+
+TEST_F(UnaryStagesTest, BadCrfConfigFailsNamingTheField) {
+  auto store = StoreWithUpstream("crf-bad");
+  ASSERT_TRUE(store.ok());
+  holiscene::ExperimentConfig e = *experiment_;
+  *e.mutable_crf() = SmallCrf();
+  {
+    holiscene::ExperimentConfig bad = e;
+    bad.mutable_crf()->mutable_configurations(1)->set_potentials(2, "shape");
+    auto run = RunCrfTrainingStages(ContextFor(**store, bad));
+    ASSERT_FALSE(run.ok());
+    EXPECT_NE(run.status().message().find("crf.configurations[1].potentials[2]"), std::string::npos)
+        << run.status().message();
+  }
+  {
+    holiscene::ExperimentConfig bad = e;
+    auto* w = bad.mutable_crf()->mutable_configurations(0)->add_initial_weights();
+    w->set_potential("scene-object");
+    w->set_value(1);
+    auto run = RunCrfTrainingStages(ContextFor(**store, bad));
+    ASSERT_FALSE(run.ok());
+    EXPECT_NE(run.status().message().find("crf.configurations[0].initial_weights[0].potential"),
+              std::string::npos)
+        << run.status().message();
+  }
+  {
+    holiscene::ExperimentConfig bad = e;
+    bad.mutable_crf()->mutable_learning()->add_epsilon_values(-1);
+    ASSERT_TRUE(RunUnaryStages(ContextFor(**store, bad)).ok());
+    auto run = RunCrfTrainingStages(ContextFor(**store, bad));
+    ASSERT_FALSE(run.ok());
+    EXPECT_NE(run.status().message().find("crf.learning.epsilon_values[1]"), std::string::npos)
+        << run.status().message();
+    EXPECT_TRUE(Values(**store, "crf-model/").empty());
   }
 }
 
