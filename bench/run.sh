@@ -77,5 +77,27 @@ tail -n 1 "$tmp/stdout" | sed 's/^/  /'
 timed "hs-extract features" "$frames" 0 \
   "$bin/hs-extract" features --experiment "$exp" --cache "$cache" --threads 1
 grep -o 'features: per frame.*' "$tmp/stderr" | sed 's/^/  /'
+timed "hs-train-crf (tables + 19 models, 2 cores)" "$frames" 0,1 \
+  "$bin/hs-train-crf" --experiment "$exp" --cache "$cache" --threads 2 -q
+timed "hs-score (19 configurations, one core)" "$frames" 0 \
+  "$bin/hs-score" --experiment "$exp" --cache "$cache" --threads 1 -q
 timed "hs-extract layout (second run: cache hit)" "$frames" 0 \
   "$bin/hs-extract" layout --experiment "$exp" --cache "$cache" --threads 1 -q
+
+# The CRF's learning time on the nyu-like training split (the design's budget: <= 30 s at K = 15
+# on 2 cores), when `make nyu-like` has put its features in the cache: one learning run of the
+# "all" candidates configuration (K = crf.learning.train_k = 15) with the C and epsilon its
+# stored model chose, nothing stored.
+nyu_cache=${HS_CACHE:-cache}
+echo
+echo "== CRF learning on nyu-like (2 cores) =="
+if [ -d "$nyu_cache" ] && /usr/bin/time -f '%e %M' -o "$tmp/time" taskset -c 0,1 \
+    "$bin/hs-train-crf" --experiment experiments/nyu-like/experiment.pbtxt --cache "$nyu_cache" \
+    --threads 2 --configuration all --configuration "all combined" --measure -q \
+    > "$tmp/nyu-crf" 2> "$tmp/nyu-crf.err"; then
+  read -r wall rss < "$tmp/time"
+  sed 's/^/  /' "$tmp/nyu-crf"
+  echo "  whole process: ${wall} s, peak RSS $((rss / 1024)) MB"
+else
+  echo "  (no nyu-like features in $nyu_cache: run make nyu-like first)"
+fi

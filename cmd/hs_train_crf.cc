@@ -29,14 +29,29 @@ int main(int argc, char** argv) {
   app.add_option("--experiment", experiment_path, "experiment.pbtxt")->required();
   app.add_option("--threads", threads, "threads (default: runtime.threads, 0 = all cores)");
   app.add_option("--configuration", options.only, "train only these configurations (by name)");
+  app.add_flag("--measure", options.measure,
+               "time one learning run per configuration on the whole training split (with the "
+               "C and epsilon its stored model chose), storing nothing: for make bench");
   CLI11_PARSE(app, argc, argv);
   hs::InitLogging(flags.verbosity);
 
   auto session = hs::cmd::OpenExperiment(app, flags, experiment_path, /*create=*/true, threads);
   if (!session.ok()) return hs::cmd::Report(kProgram, session.status());
   const hs::StageContext& context = (*session)->context;
+  std::vector<holiscene::CrfModel> measured;
+  options.measured = &measured;
   auto summaries = hs::RunCrfTrainingStages(context, options);
   if (!summaries.ok()) return hs::cmd::Report(kProgram, summaries.status());
+  if (options.measure) {
+    for (size_t i = 0; i < measured.size(); ++i) {
+      const holiscene::CrfModel& m = measured[i];
+      std::printf("%s: learned in %.2f s (%d frames, %d cuboids, C %g, eps %g, %d iterations%s)\n",
+                  m.configuration().c_str(), (*summaries)[i + 1].seconds, m.train_frames(),
+                  m.train_nodes(), m.c(), m.epsilon(), m.curve_size(),
+                  m.converged() ? ", converged" : "");
+    }
+    return 0;
+  }
   for (const hs::StageRunSummary& s : *summaries) {
     if (s.key.stage != "crf-model") {
       hs::cmd::PrintStageSummary(s, "tables");

@@ -2,8 +2,9 @@
 # make demo: the main job on the built-in synthetic data, as far as the pipeline is built:
 # hs-synth (configs/synth/demo.pbtxt), hs-import, layout, ground-truth cuboids, boundaries,
 # CPMC-RGBD proposals, the ranker and the candidates, the unaries (superpixels, descriptors,
-# hs-train-svm, features), their evaluation against the synthetic truth (with the base-recall
-# curve and the unaries' accuracies), and pictures of three frames.
+# hs-train-svm, features), the CRF (hs-train-crf, hs-score: the paper's Table 1 and 2
+# configurations), their evaluation against the synthetic truth (with the base-recall curve, the
+# unaries' accuracies and Table 1), and pictures of three frames.
 # Usage: experiments/demo/run.sh BUILD_DIR
 set -euo pipefail
 build=${1:-build}
@@ -11,6 +12,7 @@ SYNTH=configs/synth/demo.pbtxt SHOW="${SHOW:-000001 000040 000100}" experiments/
 echo
 echo "Built so far: synthetic data, import (NYUv2 .mat, SUN RGB-D, frame folders), room layout,"
 echo "ground-truth cuboids, boundaries, proposals, their ranker and candidates, the unaries"
-echo "(superpixels, kernel and scene descriptors, hs-train-svm, features), hs-eval layout /"
-echo "gt-fit / boundaries / proposals / recall / unaries and hs-show."
-echo "Not built yet: the CRF (learning and inference), detection evaluation and the reports."
+echo "(superpixels, kernel and scene descriptors, hs-train-svm, features), the CRF (hs-train-crf,"
+echo "hs-score), hs-eval layout / gt-fit / boundaries / proposals / recall / unaries / table1 and"
+echo "hs-show."
+echo "Not built yet: detection evaluation of the CRF's labels (Tables 2-3, AP) and the reports."

@@ -319,6 +319,9 @@ StatusOr<SceneGraph> BuildSceneGraph(const Configuration& config,
   const int w_oo = config.WeightOf(Potential::kObjectObject);
   const int w_close = config.WeightOf(Potential::kCloseTo);
   const int w_top = config.WeightOf(Potential::kOnTopOf);
+  // Pair features are averaged over the other objects (1 / (K - 1)), so an object's context
+  // does not grow with the number of candidates: weights learned at one K hold at another.
+  const double pair_scale = K > 1 ? 1.0 / (K - 1) : 1.0;
   std::map<int, int> kind_of_flags;
   for (int i = 0; i < K; ++i)
     for (int j = i + 1; j < K; ++j) {
@@ -349,7 +352,7 @@ StatusOr<SceneGraph> BuildSceneGraph(const Configuration& config,
             if (flags & 8) f(w_top, col) += tables.on_top_of(ab);
             if (flags & 16) f(w_top, col) += tables.on_top_of(ba);
           }
-        g.pair_kinds.push_back(std::move(f));
+        g.pair_kinds.push_back(f * pair_scale);
       }
       g.pairs.push_back({i, j, it->second});
     }

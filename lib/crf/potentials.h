@@ -25,7 +25,11 @@
 //                  counted): close_to(class_i, class_j) when i lies within reach of j, plus
 //                  close_to(class_j, class_i) when j lies within reach of i;
 //   on-top-of      pairs where one is on top of the other: on_top_of(lower, upper).
-// Background entries of every context table are 0: the context only speaks of objects.
+// Background entries of every context table are 0: the context only speaks of objects. The
+// pair potentials (object-object, close-to, on-top-of) of a scene of K objects are divided by
+// K - 1, an average over the other objects rather than the paper's sum, so that an object's
+// context does not grow with K and one set of weights (learned at crf.learning.train_k) holds
+// for every K scored (8 to 50); the scene-object star is a sum, as the paper's.
 //
 // The context tables (CountContextTables), from the training split's evaluated ground-truth
 // cuboids with the additive smoothing a (crf.context.smoothing):

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <mutex>
 #include <set>
 
 #include <fmt/format.h>
@@ -237,13 +238,15 @@ std::vector<crf::IterationRecord> CurveFromProto(
 // checkpoint says which cells are done and the state of the run in progress.
 class CheckpointedLearning {
  public:
-  CheckpointedLearning(ArtifactStore& store, const StageKey& key, std::string name,
+  // `store` null: nothing is read or written (measuring).
+  CheckpointedLearning(ArtifactStore* store, const StageKey& key, std::string name,
                        std::function<void(int)> after_checkpoint = {})
       : store_(store), key_(key.ItemKey("@checkpoint")), name_(std::move(name)),
         after_checkpoint_(std::move(after_checkpoint)) {}
 
   Status Load() {
-    const Status s = store_.Get(key_, &checkpoint_);
+    if (!store_) return Status::OK();
+    const Status s = store_->Get(key_, &checkpoint_);
     if (s.IsNotFound()) {
       checkpoint_.Clear();
       return Status::OK();
@@ -297,13 +300,15 @@ class CheckpointedLearning {
     checkpoint_.clear_messages();
     checkpoint_.clear_curve();
     checkpoint_.set_converged(false);
-    HS_RETURN_IF_ERROR(store_.Put(key_, checkpoint_));
+    if (!store_) return Status::OK();
+    HS_RETURN_IF_ERROR(store_->Put(key_, checkpoint_));
     if (after_checkpoint_) after_checkpoint_(++saved_);
     return Status::OK();
   }
 
   Status Remove() {
-    HS_ASSIGN_OR_RETURN(auto txn, store_.env().BeginWrite());
+    if (!store_) return Status::OK();
+    HS_ASSIGN_OR_RETURN(auto txn, store_->env().BeginWrite());
     const Status s = txn->Delete(key_);
     if (!s.ok() && !s.IsNotFound()) return s;
     return txn->Commit();
@@ -311,6 +316,7 @@ class CheckpointedLearning {
 
  private:
   Status Save(const crf::LearningState& s) {
+    if (!store_) return Status::OK();
     HS_RETURN_IF_ERROR(Write(s));
     if (after_checkpoint_) after_checkpoint_(++saved_);
     return Status::OK();
@@ -323,10 +329,10 @@ class CheckpointedLearning {
     for (const std::vector<double>& m : s.messages) checkpoint_.add_messages(MessagesBytes(m));
     CurveToProto(s.curve, checkpoint_.mutable_curve());
     checkpoint_.set_converged(s.converged);
-    return store_.Put(key_, checkpoint_);
+    return store_->Put(key_, checkpoint_);
   }
 
-  ArtifactStore& store_;
+  ArtifactStore* store_;
   std::string key_;
   std::string name_;
   holiscene::CrfCheckpoint checkpoint_;
@@ -342,7 +348,8 @@ StatusOr<std::unique_ptr<holiscene::CrfModel>> LearnModel(
     const StageContext& context, const CrfStageKeys::Entry& entry,
     const holiscene::ContextTables& tables,
     const std::vector<const holiscene::FrameUnaries*>& train, const StageKey& features,
-    const std::function<void(int)>& after_checkpoint) {
+    const std::function<void(int)>& after_checkpoint,
+    const holiscene::CrfModel* measure_like = nullptr) {
   const holiscene::CrfConfig& crf = context.experiment->crf();
   const holiscene::CrfLearningConfig& lc = crf.learning();
   const Configuration& config = entry.configuration;
@@ -352,11 +359,19 @@ StatusOr<std::unique_ptr<holiscene::CrfModel>> LearnModel(
     return Status::FailedPrecondition(fmt::format(
         "crf-model \"{}\": no training frame has what it needs (ground-truth cuboids, or a known "
         "scene type)", config.name));
-  const std::vector<double> cs = CValues(lc);
-  const std::vector<double> epsilons = EpsilonValues(lc);
+  // Measuring: one run on the whole split with the C and epsilon a stored model chose (or the
+  // grids' first), nothing read or written.
+  const std::vector<double> cs =
+      measure_like ? std::vector<double>{measure_like->c() > 0 ? measure_like->c() : CValues(lc)[0]}
+                   : CValues(lc);
+  const std::vector<double> epsilons =
+      measure_like ? std::vector<double>{measure_like->epsilon() > 0 ? measure_like->epsilon()
+                                                                     : EpsilonValues(lc)[0]}
+                   : EpsilonValues(lc);
   const crf::MapOptions map_options = MapOptionsOf(crf.inference());
 
-  CheckpointedLearning learning(*context.store, entry.model, config.name, after_checkpoint);
+  CheckpointedLearning learning(measure_like ? nullptr : context.store, entry.model, config.name,
+                                after_checkpoint);
   HS_RETURN_IF_ERROR(learning.Load());
   auto model = std::make_unique<holiscene::CrfModel>();
   double best_c = cs[0], best_epsilon = epsilons[0];
@@ -578,6 +593,23 @@ StatusOr<std::vector<StageRunSummary>> RunCrfTrainingStages(const StageContext& 
 
   RunnerOptions runner = context.runner;
   runner.batch_items = 1;
+  if (options.measure) {
+    for (const CrfStageKeys::Entry* e : selected) {
+      holiscene::CrfModel stored;
+      (void)store.Get(e->model.ItemKey("model"), &stored);
+      HS_ASSIGN_OR_RETURN(train, training_frames());
+      const auto t0 = std::chrono::steady_clock::now();
+      HS_ASSIGN_OR_RETURN(std::unique_ptr<holiscene::CrfModel> model,
+                          LearnModel(context, *e, tables, train, keys.features, {}, &stored));
+      StageRunSummary summary;
+      summary.key = e->model;
+      summary.computed = 1;
+      summary.seconds = SecondsSince(t0);
+      summaries.push_back(summary);
+      if (options.measured) options.measured->push_back(std::move(*model));
+    }
+    return summaries;
+  }
   for (const CrfStageKeys::Entry* e : selected) {
     const holiscene::CrfConfig model_config =
         ModelStageConfig(crf, RawConfigurations(crf)[e - keys.configurations.data()]);
@@ -596,7 +628,7 @@ StatusOr<std::vector<StageRunSummary>> RunCrfTrainingStages(const StageContext& 
             },
             runner));
     if (!summary.cache_hit)
-      HS_RETURN_IF_ERROR(CheckpointedLearning(store, e->model, e->configuration.name).Remove());
+      HS_RETURN_IF_ERROR(CheckpointedLearning(&store, e->model, e->configuration.name).Remove());
     summaries.push_back(summary);
   }
   return summaries;
@@ -641,6 +673,13 @@ StatusOr<std::vector<StageRunSummary>> RunCrfScoresStages(const StageContext& co
         Eigen::Map<const Eigen::VectorXd>(model.weights().data(), model.weights_size());
     const StageDefinition def{"crf-scores", kCrfScoresCodeVersion, &scores_config,
                               {keys.features, e->model}};
+    // Per K: scenes solved, certified, milliseconds of inference (for the log only).
+    struct KTally {
+      int64_t scenes = 0, certified = 0;
+      double ms = 0;
+    };
+    std::map<int, KTally> tally;
+    std::mutex tally_mutex;
     HS_ASSIGN_OR_RETURN(
         StageRunSummary summary,
         RunPerFrameStage(
@@ -660,7 +699,15 @@ StatusOr<std::vector<StageRunSummary>> RunCrfScoresStages(const StageContext& co
                                     crf::BuildSceneGraph(config, tables, crf.context(),
                                                          crf.learning().ranking_threshold(),
                                                          scene.input));
+                const auto t0 = SteadyClock::now();
                 const crf::MapResult map = crf::SolveMap(crf::PotentialsOf(graph, w), map_options);
+                {
+                  std::lock_guard<std::mutex> lock(tally_mutex);
+                  KTally& t = tally[config.on_candidates ? k : 0];
+                  ++t.scenes;
+                  t.certified += map.certified;
+                  t.ms += MsSince(t0);
+                }
                 holiscene::LabelsAtK* r = out->add_results();
                 r->set_k(k);
                 r->set_scene(config.HasSceneVariable() ? map.labeling.scene : -1);
@@ -683,6 +730,11 @@ StatusOr<std::vector<StageRunSummary>> RunCrfScoresStages(const StageContext& co
               return std::unique_ptr<google::protobuf::Message>(std::move(out));
             },
             context.runner));
+    for (const auto& [k, t] : tally)
+      spdlog::info("crf-scores \"{}\"{}: {} scenes, {:.1f}% certified, {:.3f} ms a scene",
+                   config.name, k > 0 ? fmt::format(" K = {}", k) : std::string(), t.scenes,
+                   100.0 * t.certified / std::max<int64_t>(t.scenes, 1),
+                   t.ms / std::max<int64_t>(t.scenes, 1));
     summaries.push_back(summary);
   }
   return summaries;

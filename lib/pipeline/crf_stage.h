@@ -35,8 +35,8 @@
 namespace hs {
 
 inline constexpr int kCrfTablesCodeVersion = 1;
-inline constexpr int kCrfModelCodeVersion = 1;
-inline constexpr int kCrfScoresCodeVersion = 1;
+inline constexpr int kCrfModelCodeVersion = 2;
+inline constexpr int kCrfScoresCodeVersion = 2;
 
 // The experiment's CRF configurations, each with its model and scores keys.
 struct CrfStageKeys {
@@ -57,6 +57,11 @@ struct CrfTrainingOptions {
   // Called after every checkpoint is committed, with how many this run has written (tests use
   // it to kill the process there).
   std::function<void(int)> after_checkpoint;
+  // Measure instead: one learning run per configuration on the whole training split, with the C
+  // and epsilon its stored model chose (else the grids' first), reading and writing no model or
+  // checkpoint (the tables stage runs as usual); the models go to `measured`.
+  bool measure = false;
+  std::vector<holiscene::CrfModel>* measured = nullptr;
 };
 
 // hs-train-crf: the tables, then the model of every configuration (or of those named). One
