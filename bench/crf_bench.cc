@@ -4,10 +4,13 @@
 // (values in [0, 1], cubed so most are small; zero on the background label). BM_SolveMap: unaries
 // dominate (unary weight 2, pair-kind weights 0.05-0.5). BM_SolveMapStrongPairs: unary weight 1,
 // pair-kind weights 0.1-1, where at K = 15 the pairs outweigh the unaries and the relaxation is
-// rarely tight. Each iteration solves one scene (a seeded pool is cycled); counters give the
-// certified fraction, root-relaxation tightness, sweeps and branch nodes per scene.
+// rarely tight. BM_SolveMapAveragedPairs: BM_SolveMap's pair weights divided by K - 1, as the
+// model averages its pair potentials over the other objects. Each iteration solves one scene (a
+// seeded pool is cycled); counters give the certified fraction, root-relaxation tightness, sweeps
+// and branch nodes per scene.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <random>
 #include <vector>
 
@@ -99,5 +102,12 @@ BENCHMARK(BM_SolveMap)->Arg(8)->Arg(15)->Arg(30)->Arg(50)->Unit(benchmark::kMicr
 
 void BM_SolveMapStrongPairs(benchmark::State& state) { Solve(state, 1.0, 1.0); }
 BENCHMARK(BM_SolveMapStrongPairs)->Arg(8)->Arg(15)->Unit(benchmark::kMillisecond);
+
+// As the model is built (lib/crf/potentials.h): the pair potentials averaged over the other
+// objects, i.e. BM_SolveMap's pair weights divided by K - 1.
+void BM_SolveMapAveragedPairs(benchmark::State& state) {
+  Solve(state, 2.0, 0.5 / std::max<int64_t>(state.range(0) - 1, 1));
+}
+BENCHMARK(BM_SolveMapAveragedPairs)->Arg(8)->Arg(15)->Arg(30)->Arg(50)->Unit(benchmark::kMicrosecond);
 
 }  // namespace

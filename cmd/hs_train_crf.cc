@@ -45,10 +45,13 @@ int main(int argc, char** argv) {
   if (options.measure) {
     for (size_t i = 0; i < measured.size(); ++i) {
       const holiscene::CrfModel& m = measured[i];
-      std::printf("%s: learned in %.2f s (%d frames, %d cuboids, C %g, eps %g, %d iterations%s)\n",
+      const double objective = m.curve_size() ? m.curve(m.curve_size() - 1).objective() : 0;
+      const double gap = m.curve_size() ? m.curve(m.curve_size() - 1).duality_gap() : 0;
+      std::printf("%s: learned in %.2f s (%d frames, %d cuboids, C %g, eps %g, %d iterations%s, "
+                  "objective %.6g, duality gap %.3g)\n",
                   m.configuration().c_str(), (*summaries)[i + 1].seconds, m.train_frames(),
                   m.train_nodes(), m.c(), m.epsilon(), m.curve_size(),
-                  m.converged() ? ", converged" : "");
+                  m.converged() ? ", converged" : "", objective, gap);
     }
     return 0;
   }
