@@ -31,8 +31,15 @@ int main(int argc, char** argv) {
 
   auto session = hs::cmd::OpenExperiment(app, flags, experiment_path, /*create=*/true, threads);
   if (!session.ok()) return hs::cmd::Report(kProgram, session.status());
-  auto summaries = hs::RunCrfScoresStages((*session)->context, only);
+  const hs::StageContext& context = (*session)->context;
+  auto summaries = hs::RunCrfScoresStages(context, only);
   if (!summaries.ok()) return hs::cmd::Report(kProgram, summaries.status());
-  for (const hs::StageRunSummary& s : *summaries) hs::cmd::PrintStageSummary(s);
+  auto keys = hs::CrfKeys(context);
+  if (!keys.ok()) return hs::cmd::Report(kProgram, keys.status());
+  for (const hs::StageRunSummary& s : *summaries) {
+    for (const auto& e : keys->configurations)
+      if (e.scores == s.key) std::printf("%-32s ", e.configuration.name.c_str());
+    hs::cmd::PrintStageSummary(s);
+  }
   return 0;
 }

@@ -281,16 +281,28 @@ class CheckpointedLearning {
       state.converged = checkpoint_.converged();
     }
     size_t logged = state.curve.size();
-    // Logged after the save, so a logged iteration is one a rerun continues from.
-    return crf::LearnWeights(scenes, options, std::move(state), [&](const crf::LearningState& s) {
-      HS_RETURN_IF_ERROR(Save(s));
-      for (; logged < s.curve.size(); ++logged) {
-        const crf::IterationRecord& r = s.curve[logged];
-        spdlog::info("crf-model \"{}\": iteration {} objective {:.8g} |gradient| {:.3g} gap {:.3g}",
-                     name_, r.iteration, r.objective, r.gradient_norm, r.duality_gap);
-      }
-      return Status::OK();
-    });
+    // Every iteration at debug level, the run's last at info; logged after the save, so a
+    // logged iteration is one a rerun continues from.
+    HS_ASSIGN_OR_RETURN(
+        crf::LearningState learned,
+        crf::LearnWeights(scenes, options, std::move(state), [&](const crf::LearningState& s) {
+          HS_RETURN_IF_ERROR(Save(s));
+          for (; logged < s.curve.size(); ++logged) {
+            const crf::IterationRecord& r = s.curve[logged];
+            spdlog::debug("crf-model \"{}\": iteration {} objective {:.8g} |gradient| {:.3g} "
+                          "gap {:.3g}", name_, r.iteration, r.objective, r.gradient_norm,
+                          r.duality_gap);
+          }
+          return Status::OK();
+        }));
+    if (!learned.curve.empty()) {
+      const crf::IterationRecord& r = learned.curve.back();
+      spdlog::info("crf-model \"{}\": C {} epsilon {}: {} iterations{}, objective {:.8g} "
+                   "|gradient| {:.3g} gap {:.3g}", name_, options.c, options.epsilon, r.iteration,
+                   learned.converged ? " (converged)" : "", r.objective, r.gradient_norm,
+                   r.duality_gap);
+    }
+    return learned;
   }
 
   Status CellDone(const holiscene::CrfValidationCell& cell) {
