@@ -2,9 +2,13 @@
 
 #include <filesystem>
 #include <map>
+#include <mutex>
+#include <optional>
+#include <utility>
 
 #include <fmt/format.h>
 
+#include "lib/core/proto_text.h"
 #include "lib/io/fingerprint.h"
 #include "lib/io/frame_folder.h"
 #include "lib/pipeline/frame_data.h"
@@ -241,10 +245,66 @@ StatusOr<OpenedSource> OpenSource(const DatasetConfig& config, const std::string
 
 }  // namespace
 
+namespace {
+
+// Every stage key derives the dataset's key, and opening a source (a 2.8 GB HDF5 file's index)
+// costs seconds, so a process keeps the keys it computed: by the dataset section and directory,
+// valid while every source file keeps its size and modification time.
+struct FileStamp {
+  std::string path;
+  uintmax_t size = 0;
+  fs::file_time_type mtime;
+  friend bool operator==(const FileStamp&, const FileStamp&) = default;
+};
+
+std::optional<FileStamp> StampOf(const std::string& path) {
+  std::error_code ec;
+  FileStamp stamp{path, fs::file_size(path, ec), {}};
+  if (ec) return std::nullopt;
+  stamp.mtime = fs::last_write_time(path, ec);
+  if (ec) return std::nullopt;
+  return stamp;
+}
+
+struct KnownKey {
+  std::vector<FileStamp> files;
+  StageKey key;
+};
+std::mutex known_keys_mutex;
+std::map<std::pair<std::string, std::string>, KnownKey>& KnownKeys() {
+  static auto* known = new std::map<std::pair<std::string, std::string>, KnownKey>;
+  return *known;
+}
+
+}  // namespace
+
 StatusOr<StageKey> DatasetStageKey(const holiscene::ExperimentConfig& experiment,
                                    const std::string& experiment_dir) {
+  const std::pair<std::string, std::string> id{CanonicalText(experiment.dataset()), experiment_dir};
+  {
+    std::lock_guard<std::mutex> lock(known_keys_mutex);
+    auto it = KnownKeys().find(id);
+    if (it != KnownKeys().end()) {
+      bool unchanged = true;
+      for (const FileStamp& f : it->second.files) {
+        const std::optional<FileStamp> now = StampOf(f.path);
+        if (!now || !(*now == f)) unchanged = false;
+      }
+      if (unchanged) return it->second.key;
+    }
+  }
   HS_ASSIGN_OR_RETURN(OpenedSource opened, OpenSource(experiment.dataset(), experiment_dir));
-  return KeyOf({"dataset", kDatasetCodeVersion, &experiment.dataset(), {opened.fingerprint}});
+  const StageKey key =
+      KeyOf({"dataset", kDatasetCodeVersion, &experiment.dataset(), {opened.fingerprint}});
+  KnownKey known{{}, key};
+  for (const std::string& path : opened.source.files) {
+    std::optional<FileStamp> stamp = StampOf(path);
+    if (!stamp) return key;  // not kept: it cannot be checked
+    known.files.push_back(std::move(*stamp));
+  }
+  std::lock_guard<std::mutex> lock(known_keys_mutex);
+  KnownKeys()[id] = std::move(known);
+  return key;
 }
 
 StatusOr<StageRunSummary> RunDatasetStage(ArtifactStore& store,

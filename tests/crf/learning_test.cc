@@ -318,7 +318,9 @@ TEST(CrfLearning, DualityGapIsNonNegative) {
 }
 
 // Scenes whose truth the unaries separate: feature row 0 of the scene and of every object is
-// 1 at the true label and 0 elsewhere; the other rows, the star and the pairs are noise.
+// 1 at the true label and 0 elsewhere; the other rows, the star and the pairs are noise in
+// [-0.25, 0.25]. Hamming loss, eps = 0.1 and c = 0.001, so that the (smoothed, relaxed) margin
+// can grow past the noise: with c = 0.01 and noise 0.5 the regulariser wins on one scene.
 TEST(CrfLearning, SeparableProblemReachesZeroTrainingLoss) {
   testing::RandomGraphSpec spec;
   spec.objects = 3;
