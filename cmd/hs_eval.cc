@@ -6,6 +6,7 @@
 #include "cmd/common.h"
 #include "lib/core/logging.h"
 #include "lib/pipeline/crf_evaluation.h"
+#include "lib/pipeline/detection_evaluation.h"
 #include "lib/pipeline/evaluate.h"
 #include "lib/pipeline/unary_evaluation.h"
 
@@ -27,7 +28,11 @@ int main(int argc, char** argv) {
       "  table1   the paper's Table 1: object and scene accuracy of every CRF configuration on\n"
       "           the ground-truth cuboids, beside the paper's figures (after hs-train-crf and\n"
       "           hs-score)\n"
-      "Not built yet: detection precision/recall/F1 and AP (Tables 2-3).\n"
+      "  detect   Table 2: per K, precision, recall and F1 of the CRF's labelled candidates (the\n"
+      "           authors' release computation, and one-to-one under \"one_to_one\"), beside a\n"
+      "           context-free baseline\n"
+      "  per-class  Table 3: per class F1 at K = 15 and F1 * m / m_max\n"
+      "  ap       average precision per class at 3D IoU 0.25 and 0.5, and the mean\n"
       "Example:\n"
       "  hs-eval layout --experiment experiments/demo/experiment.pbtxt --cache cache --json",
       "hs-eval"};
@@ -46,6 +51,9 @@ int main(int argc, char** argv) {
   auto* proposals = app.add_subcommand("proposals", "segment and cuboid quality of the proposals");
   auto* unaries = app.add_subcommand("unaries", "accuracy of the unaries alone");
   auto* table1 = app.add_subcommand("table1", "Table 1: CRF label accuracy on ground-truth cuboids");
+  auto* detect = app.add_subcommand("detect", "Table 2: precision, recall, F1 of the detections");
+  auto* per_class = app.add_subcommand("per-class", "Table 3: per-class F1 at K = 15");
+  auto* ap = app.add_subcommand("ap", "average precision per class at 3D IoU 0.25 and 0.5");
   std::string svg_path;
   recall->add_option("--svg", svg_path, "also write the recall curves to this SVG file");
   CLI11_PARSE(app, argc, argv);
@@ -137,6 +145,45 @@ int main(int argc, char** argv) {
           std::printf("    %-14s %5d  seg %5.1f%%  geo %5.1f%%  both %5.1f%%\n",
                       e->classes[l].c_str(), e->class_count[l], 100 * e->per_class[l].segmentation,
                       100 * e->per_class[l].geometry, 100 * e->per_class[l].seg_geo);
+    }
+    return 0;
+  }
+  if (*detect || *per_class || *ap) {
+    auto e = hs::EvaluateDetections(context);
+    if (!e.ok()) return hs::cmd::Report(kProgram, e.status());
+    if (json) {
+      std::printf("%s\n", (*detect ? hs::DetectJson(*e) : *per_class ? hs::PerClassJson(*e)
+                                                                      : hs::ApJson(*e)).c_str());
+    } else if (*detect) {
+      std::printf("detect: %d objects in %d %s frames; recall / precision / F1 (%%), release "
+                  "computation [one-to-one]\n", e->objects, e->frames, e->split.c_str());
+      for (size_t k = 0; k < e->ks.size(); ++k) {
+        std::printf("  K = %d (base recall %.1f%%)\n", e->ks[k], 100 * e->base_recall[k]);
+        for (size_t c = 0; c < e->configurations.size(); ++c) {
+          const hs::PrecisionRecall& r = e->release[k][c];
+          const hs::PrecisionRecall& o = e->one_to_one[k][c];
+          std::printf("    %-16s %5.1f %5.1f %5.1f   [%5.1f %5.1f %5.1f]\n",
+                      e->configurations[c].c_str(), 100 * r.recall, 100 * r.precision,
+                      100 * r.f1, 100 * o.recall, 100 * o.precision, 100 * o.f1);
+        }
+      }
+    } else if (*per_class) {
+      std::printf("per-class F1 (%%) at K = %d, %s split\n  %-14s %6s", e->per_class_k,
+                  e->split.c_str(), "class", "m");
+      for (const std::string& c : e->configurations) std::printf(" %16s", c.c_str());
+      std::printf("\n");
+      for (size_t l = 0; l < e->classes.size(); ++l) {
+        std::printf("  %-14s %6d", e->classes[l].c_str(), e->class_count[l]);
+        for (size_t c = 0; c < e->configurations.size(); ++c)
+          std::printf(" %16.1f", 100 * e->per_class[c][l].f1);
+        std::printf("\n");
+      }
+    } else {
+      std::printf("ap: detections at K = %d, %s split; mAP (%%) at 3D IoU 0.25 / 0.5\n",
+                  e->ap_k, e->split.c_str());
+      for (size_t c = 0; c < e->configurations.size() && c < e->ap_25.size(); ++c)
+        std::printf("  %-16s %5.1f / %5.1f\n", e->configurations[c].c_str(),
+                    100 * e->ap_25[c].mean, 100 * e->ap_50[c].mean);
     }
     return 0;
   }

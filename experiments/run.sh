@@ -110,6 +110,12 @@ if [ "$crf" = 1 ]; then
   echo "== hs-eval table1 =="
   "$bin/hs-eval" table1 --experiment "$exp" --cache "$cache" --json > "$out/table1.json"
   "$bin/hs-eval" table1 --experiment "$exp" --cache "$cache"
+  echo "== hs-eval detect / per-class / ap =="
+  for e in detect per-class ap; do
+    "$bin/hs-eval" $e --experiment "$exp" --cache "$cache" --json > "$out/$e.json"
+  done
+  "$bin/hs-eval" detect --experiment "$exp" --cache "$cache"
+  "$bin/hs-eval" ap --experiment "$exp" --cache "$cache"
 fi
 echo "== hs-show =="
 for f in ${SHOW:-000001 000002 000003}; do

@@ -1,6 +1,6 @@
 # hs_eval: summary statistics and the boundary benchmark.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc)
-set(HS_EVAL_SOURCES stats.cc recall.cc svg_plot.cc)
+set(HS_EVAL_SOURCES stats.cc recall.cc svg_plot.cc detection.cc)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/boundary_benchmark.cc)
   list(APPEND HS_EVAL_SOURCES boundary_benchmark.cc)
 endif()

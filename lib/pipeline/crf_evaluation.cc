@@ -33,16 +33,11 @@ std::optional<double> PaperScenes(const std::string& name) {
 StatusOr<Table1> EvaluateTable1(const StageContext& context) {
   ArtifactStore& store = *context.store;
   Table1 table;
-  table.split = context.experiment->eval().split();
-  if (table.split != "test" && table.split != "train" && table.split != "all")
-    return Status::InvalidArgument(
-        fmt::format("eval.split: '{}' (expected \"test\", \"train\" or \"all\")", table.split));
+  HS_ASSIGN_OR_RETURN(table.split, EvalSplit(context));
   HS_ASSIGN_OR_RETURN(const CrfStageKeys keys, CrfKeys(context));
   HS_ASSIGN_OR_RETURN(std::vector<holiscene::FrameUnaries> frames,
                       ReadFeatureFrames(store, keys.features));
-  std::vector<const holiscene::FrameUnaries*> eval;
-  for (const auto& f : frames)
-    if (table.split == "all" || f.split() == table.split) eval.push_back(&f);
+  const std::vector<const holiscene::FrameUnaries*> eval = EvalFrames(frames, table.split);
   table.frames = static_cast<int>(eval.size());
   for (const CrfStageKeys::Entry& e : keys.configurations) {
     const crf::Configuration& config = e.configuration;

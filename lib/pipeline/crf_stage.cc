@@ -730,7 +730,16 @@ StatusOr<std::vector<StageRunSummary>> RunCrfScoresStages(const StageContext& co
                   const int label = crf::ClassOfLabel(config, map.labeling.objects[i]);
                   r->add_labels(label);
                   r->add_objects(scene.index[i]);
-                  if (!config.on_candidates || label == 0) continue;
+                  if (!config.on_candidates) continue;
+                  int best = 1;  // the best object label by max-marginal
+                  for (int l = 2; l < graph.labels; ++l)
+                    if (map.object_max_marginals(l, i) > map.object_max_marginals(best, i)) best = l;
+                  holiscene::Detection* h = r->add_hypotheses();
+                  h->set_candidate(scene.index[i]);
+                  h->set_label(best);
+                  h->set_score(map.object_max_marginals(best, i) - map.object_max_marginals(0, i));
+                  *h->mutable_cuboid() = frame.candidates(scene.index[i]).cuboid();
+                  if (label == 0) continue;
                   holiscene::Detection* d = r->add_detections();
                   d->set_candidate(scene.index[i]);
                   d->set_label(label);

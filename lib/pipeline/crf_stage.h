@@ -36,7 +36,7 @@ namespace hs {
 
 inline constexpr int kCrfTablesCodeVersion = 1;
 inline constexpr int kCrfModelCodeVersion = 2;
-inline constexpr int kCrfScoresCodeVersion = 2;
+inline constexpr int kCrfScoresCodeVersion = 3;
 
 // The experiment's CRF configurations, each with its model and scores keys.
 struct CrfStageKeys {

@@ -90,11 +90,8 @@ std::optional<int> NyuIndexOf(const holiscene::Frame& frame) {
 // The frames of the configured split, by the dataset stage's @split.
 StatusOr<std::set<std::string>> SplitFrames(const StageContext& context, const StageKey& dataset,
                                             std::vector<std::string> items) {
-  const std::string& which = context.experiment->eval().split();
+  HS_ASSIGN_OR_RETURN(const std::string which, EvalSplit(context));
   if (which == "all") return std::set<std::string>(items.begin(), items.end());
-  if (which != "test" && which != "train")
-    return Status::InvalidArgument(
-        fmt::format("eval.split: '{}' (expected \"test\", \"train\" or \"all\")", which));
   holiscene::Split split;
   HS_RETURN_IF_ERROR(context.store->Get(dataset.ItemKey("@split"), &split));
   const auto& list = which == "test" ? split.test() : split.train();

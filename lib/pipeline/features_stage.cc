@@ -257,4 +257,12 @@ StatusOr<std::vector<holiscene::FrameUnaries>> ReadFeatureFrames(ArtifactStore& 
   return out;
 }
 
+std::vector<const holiscene::FrameUnaries*> EvalFrames(
+    const std::vector<holiscene::FrameUnaries>& frames, const std::string& split) {
+  std::vector<const holiscene::FrameUnaries*> out;
+  for (const holiscene::FrameUnaries& f : frames)
+    if (InEvalSplit(split, f.split())) out.push_back(&f);
+  return out;
+}
+
 }  // namespace hs

@@ -30,5 +30,8 @@ StatusOr<StageRunSummary> RunFeaturesStage(const StageContext& context);
 // Every frame of a complete features stage, in item order.
 StatusOr<std::vector<holiscene::FrameUnaries>> ReadFeatureFrames(ArtifactStore& store,
                                                                  const StageKey& features);
+// The frames of `frames` that eval split `split` evaluates (InEvalSplit), in order.
+std::vector<const holiscene::FrameUnaries*> EvalFrames(
+    const std::vector<holiscene::FrameUnaries>& frames, const std::string& split);
 
 }  // namespace hs

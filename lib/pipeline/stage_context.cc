@@ -21,4 +21,12 @@ StageKey SeedKey(uint64_t seed) {
   return StageKey{"seed", HashBytes128(std::to_string(seed))};
 }
 
+StatusOr<std::string> EvalSplit(const StageContext& context) {
+  const std::string& split = context.experiment->eval().split();
+  if (split != "test" && split != "train" && split != "all")
+    return Status::InvalidArgument(
+        "eval.split: '" + split + "' (expected \"test\", \"train\" or \"all\")");
+  return split;
+}
+
 }  // namespace hs

@@ -26,4 +26,11 @@ std::string ResolvePath(const std::string& path, const std::string& base);
 // `path` resolved against the experiment's directory.
 std::string ResolveExperimentPath(const StageContext& context, const std::string& path);
 
+// eval.split ("test", "train" or "all"), or InvalidArgument naming the field.
+StatusOr<std::string> EvalSplit(const StageContext& context);
+// Whether a frame of split `frame_split` is evaluated under `eval_split`.
+inline bool InEvalSplit(const std::string& eval_split, const std::string& frame_split) {
+  return eval_split == "all" || frame_split == eval_split;
+}
+
 }  // namespace hs

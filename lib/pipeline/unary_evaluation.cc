@@ -94,10 +94,7 @@ StatusOr<UnaryEvaluation> EvaluateUnaries(const StageContext& context) {
   HS_RETURN_IF_ERROR(store.Get(key.ItemKey("@classes"), &classes));
   const int c = classes.objects_size(), s = classes.scenes_size();
   UnaryEvaluation e;
-  e.split = context.experiment->eval().split();
-  if (e.split != "test" && e.split != "train" && e.split != "all")
-    return Status::InvalidArgument(
-        fmt::format("eval.split: '{}' (expected \"test\", \"train\" or \"all\")", e.split));
+  HS_ASSIGN_OR_RETURN(e.split, EvalSplit(context));
   e.classes.assign(classes.objects().begin(), classes.objects().end());
   e.scenes.assign(classes.scenes().begin(), classes.scenes().end());
 
@@ -137,7 +134,7 @@ StatusOr<UnaryEvaluation> EvaluateUnaries(const StageContext& context) {
     int64_t correct_pixels = 0;
     int correct_scene = 0;
     for (const holiscene::FrameUnaries& f : frames) {
-      if (e.split != "all" && f.split() != e.split) continue;
+      if (!InEvalSplit(e.split, f.split())) continue;
       ++e.frames;
       std::vector<GtRow> rows;
       HS_RETURN_IF_ERROR(GtRows(f, c, key.ItemKey(f.frame_id()), &rows));

@@ -1,4 +1,4 @@
-set(HS_EVAL_TESTS stats_test.cc recall_test.cc svg_plot_test.cc)
+set(HS_EVAL_TESTS stats_test.cc recall_test.cc svg_plot_test.cc detection_test.cc)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/boundary_benchmark_test.cc)
   list(APPEND HS_EVAL_TESTS boundary_benchmark_test.cc)
 endif()

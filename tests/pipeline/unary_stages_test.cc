@@ -31,6 +31,7 @@
 #include "lib/pipeline/descriptor_stage.h"
 #include "lib/pipeline/crf_evaluation.h"
 #include "lib/pipeline/crf_stage.h"
+#include "lib/pipeline/detection_evaluation.h"
 #include "lib/pipeline/features_stage.h"
 #include "lib/pipeline/frame_data.h"
 #include "lib/pipeline/gt_cuboids_stage.h"
@@ -458,6 +459,30 @@ TEST_F(UnaryStagesTest, CrfStagesLearnScoreCacheAndReadBack) {
   ASSERT_TRUE(table->rows[1].scenes.has_value());
   EXPECT_GT(table->rows[1].cuboids, 0);
   EXPECT_NE(ToJson(*table).find("\"configs\""), std::string::npos);
+  // Detection figures over the candidate configuration and the baseline, at K = 3 and 6.
+  auto detections = EvaluateDetections(context);
+  ASSERT_TRUE(detections.ok()) << detections.status().ToString();
+  ASSERT_EQ(detections->configurations.size(), 2u);
+  EXPECT_EQ(detections->configurations[0], "baseline");
+  ASSERT_EQ(detections->ks, (std::vector<int>{3, 6}));
+  EXPECT_LE(detections->base_recall[0], detections->base_recall[1]);
+  for (const auto& row : detections->release)
+    for (const PrecisionRecall& r : row) {
+      EXPECT_GE(r.recall, 0.0);
+      EXPECT_LE(r.recall, 1.0);
+      EXPECT_GE(r.precision, 0.0);
+      EXPECT_LE(r.precision, 1.0);
+    }
+  ASSERT_EQ(detections->ap_25.size(), 2u);
+  for (const auto* ap : {&detections->ap_25, &detections->ap_50})
+    for (const AveragePrecision& a : *ap) {
+      EXPECT_GE(a.mean, 0.0);
+      EXPECT_LE(a.mean, 1.0);
+    }
+  const std::string detect_json = DetectJson(*detections);
+  EXPECT_NE(detect_json.find("\"one_to_one\""), std::string::npos);
+  EXPECT_NE(ApJson(*detections).find("\"iou_0.25\""), std::string::npos);
+  EXPECT_NE(PerClassJson(*detections).find("\"reweighted_f1\""), std::string::npos);
 }
 
 TEST_F(UnaryStagesTest, CrfTrainingKilledAfterACheckpointResumesToTheSameWeights) {

@@ -1,0 +1,180 @@
+#include "lib/eval/detection.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "lib/geometry/iou3d.h"
+
+namespace hs {
+namespace {
+
+double Ratio(int64_t a, int64_t b) { return b > 0 ? double(a) / b : 0.0; }
+
+PrecisionRecall Finish(int64_t tp, int64_t fp, int64_t fn, double recall_scale) {
+  PrecisionRecall r;
+  r.tp = tp;
+  r.fp = fp;
+  r.fn = fn;
+  r.precision = Ratio(tp, tp + fp);
+  r.recall = Ratio(tp, tp + fn) * recall_scale;
+  r.f1 = F1(r.precision, r.recall);
+  return r;
+}
+
+// Detection order: decreasing score, ties by input order.
+std::vector<int> ByScore(const std::vector<LabelledBox>& d) {
+  std::vector<int> order(d.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return d[a].score > d[b].score; });
+  return order;
+}
+
+}  // namespace
+
+double F1(double precision, double recall) {
+  return precision + recall > 0 ? 2 * precision * recall / (precision + recall) : 0.0;
+}
+
+PrecisionRecall ReleaseCounts(const std::vector<int>& true_labels,
+                              const std::vector<int>& predicted, double base_recall) {
+  int64_t tp = 0, fp = 0, fn = 0;
+  for (size_t i = 0; i < true_labels.size() && i < predicted.size(); ++i) {
+    if (true_labels[i] != 0) {
+      (predicted[i] == true_labels[i] ? tp : fn) += 1;
+    } else if (predicted[i] != 0) {
+      ++fp;
+    }
+  }
+  return Finish(tp, fp, fn, base_recall);
+}
+
+PrecisionRecall ReleaseCountsOfClass(const std::vector<int>& true_labels,
+                                     const std::vector<int>& predicted, int label) {
+  int64_t tp = 0, fp = 0, fn = 0;
+  for (size_t i = 0; i < true_labels.size() && i < predicted.size(); ++i) {
+    if (true_labels[i] == label) {
+      (predicted[i] == label ? tp : fn) += 1;
+    } else if (predicted[i] == label) {
+      ++fp;
+    }
+  }
+  return Finish(tp, fp, fn, 1.0);
+}
+
+std::vector<int> MatchOneToOne(const std::vector<LabelledBox>& detections,
+                               const std::vector<LabelledBox>& truth, double iou) {
+  std::vector<int> match(detections.size(), -1);
+  std::vector<bool> taken(truth.size(), false);
+  for (int d : ByScore(detections)) {
+    int best = -1;
+    double best_iou = -1;
+    for (size_t t = 0; t < truth.size(); ++t) {
+      if (taken[t] || truth[t].label != detections[d].label) continue;
+      const double v = IoU3d(detections[d].cuboid, truth[t].cuboid);
+      if (v >= iou && v > best_iou) {
+        best = static_cast<int>(t);
+        best_iou = v;
+      }
+    }
+    if (best >= 0) {
+      taken[best] = true;
+      match[d] = best;
+    }
+  }
+  return match;
+}
+
+PrecisionRecall OneToOne(const std::vector<std::vector<LabelledBox>>& detections,
+                         const std::vector<std::vector<LabelledBox>>& truth, double iou) {
+  int64_t matched = 0, all_detections = 0, all_truth = 0;
+  for (size_t f = 0; f < detections.size() && f < truth.size(); ++f) {
+    const std::vector<int> m = MatchOneToOne(detections[f], truth[f], iou);
+    matched += std::count_if(m.begin(), m.end(), [](int t) { return t >= 0; });
+    all_detections += static_cast<int64_t>(detections[f].size());
+    all_truth += static_cast<int64_t>(truth[f].size());
+  }
+  PrecisionRecall r;
+  r.tp = matched;
+  r.fp = all_detections - matched;
+  r.fn = all_truth - matched;
+  r.precision = Ratio(matched, all_detections);
+  r.recall = Ratio(matched, all_truth);
+  r.f1 = F1(r.precision, r.recall);
+  return r;
+}
+
+AveragePrecision AveragePrecisionPerClass(const std::vector<std::vector<LabelledBox>>& detections,
+                                          const std::vector<std::vector<LabelledBox>>& truth,
+                                          int classes, double iou) {
+  AveragePrecision ap;
+  ap.per_class.assign(classes, NAN);
+  ap.truth_count.assign(classes, 0);
+  for (const auto& frame : truth)
+    for (const LabelledBox& t : frame)
+      if (t.label >= 1 && t.label <= classes) ++ap.truth_count[t.label - 1];
+  for (int l = 1; l <= classes; ++l) {
+    if (ap.truth_count[l - 1] == 0) continue;
+    // Every detection of class l, across frames, by decreasing score (ties: frame, then order).
+    struct Ranked {
+      double score;
+      size_t frame;
+      int index;
+    };
+    std::vector<Ranked> ranked;
+    for (size_t f = 0; f < detections.size(); ++f)
+      for (size_t d = 0; d < detections[f].size(); ++d)
+        if (detections[f][d].label == l) ranked.push_back({detections[f][d].score, f, int(d)});
+    std::stable_sort(ranked.begin(), ranked.end(),
+                     [](const Ranked& a, const Ranked& b) { return a.score > b.score; });
+    std::vector<std::vector<bool>> taken(truth.size());
+    for (size_t f = 0; f < truth.size(); ++f) taken[f].assign(truth[f].size(), false);
+    std::vector<double> precision, recall;
+    int64_t tp = 0, fp = 0;
+    for (const Ranked& r : ranked) {
+      int best = -1;
+      double best_iou = -1;
+      if (r.frame < truth.size()) {
+        const std::vector<LabelledBox>& frame_truth = truth[r.frame];
+        for (size_t t = 0; t < frame_truth.size(); ++t) {
+          if (frame_truth[t].label != l) continue;
+          const double v = IoU3d(detections[r.frame][r.index].cuboid, frame_truth[t].cuboid);
+          if (v > best_iou) {
+            best_iou = v;
+            best = static_cast<int>(t);
+          }
+        }
+      }
+      // As the VOC / SUN RGB-D evaluators: the detection's best-overlapping truth of its class;
+      // a true positive when that overlap reaches the threshold and the truth is still free.
+      if (best >= 0 && best_iou >= iou && !taken[r.frame][best]) {
+        taken[r.frame][best] = true;
+        ++tp;
+      } else {
+        ++fp;
+      }
+      precision.push_back(double(tp) / (tp + fp));
+      recall.push_back(double(tp) / ap.truth_count[l - 1]);
+    }
+    double area = 0, previous_recall = 0;
+    for (int i = static_cast<int>(precision.size()) - 2; i >= 0; --i)
+      precision[i] = std::max(precision[i], precision[i + 1]);
+    for (size_t i = 0; i < precision.size(); ++i) {
+      area += (recall[i] - previous_recall) * precision[i];
+      previous_recall = recall[i];
+    }
+    ap.per_class[l - 1] = area;
+  }
+  double sum = 0;
+  int n = 0;
+  for (int l = 0; l < classes; ++l)
+    if (ap.truth_count[l] > 0) {
+      sum += ap.per_class[l];
+      ++n;
+    }
+  ap.mean = n > 0 ? sum / n : 0.0;
+  return ap;
+}
+
+}  // namespace hs

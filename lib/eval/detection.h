@@ -1,0 +1,71 @@
+// Detection metrics of labelled cuboids (Lin et al. 2013, Tables 2 and 3; and AP as later work
+// reports it), as pure functions over plain values.
+//
+// Release counts (the authors' release, ../shared/REFERENCE.md): every candidate carries its
+// true label (the class of a ground-truth cuboid it overlaps with 3D IoU >= 0.5, else 0) and a
+// predicted one. tp: non-background candidates predicted their class; fn: non-background
+// candidates predicted wrong or background; fp: background candidates predicted a class.
+// precision = tp / (tp + fp); recall = tp / (tp + fn) * base recall (the fraction of
+// ground-truth objects the candidates cover at that K); F1 from those two; an empty ratio is 0.
+// Per class the same counts restricted to the class (a candidate counts for class l when its true
+// or its predicted label is l), recall not multiplied by base recall.
+//
+// One-to-one (the paper's text): within a frame, detections in decreasing score greedily take the
+// unmatched ground-truth cuboid of their class with the highest 3D IoU above the threshold;
+// recall = matched truth / all truth, precision = matched detections / all detections.
+//
+// Average precision per class: the detections of every frame ranked by score (ties keep input
+// order), each matched one-to-one as above (a truth cuboid matched once; later detections of it
+// are false positives), precision made non-increasing from the right and integrated over every
+// recall step ("all-point interpolation", as VOC 2010+ and the SUN RGB-D / VoteNet evaluators
+// do). Classes without ground truth are left out of the mean. Unlike those evaluators, no
+// "difficult" truth is ignored here (the caller passes the evaluated cuboids only) and IoU is the
+// gravity-aligned 3D IoU of lib/geometry/iou3d.h.
+// Thread-safety: pure functions.
+#pragma once
+
+#include <vector>
+
+#include "lib/geometry/cuboid.h"
+
+namespace hs {
+
+struct PrecisionRecall {
+  double precision = 0, recall = 0, f1 = 0;
+  int64_t tp = 0, fp = 0, fn = 0;
+};
+
+double F1(double precision, double recall);
+
+// Release counts over (true, predicted) label pairs, recall times `base_recall`.
+PrecisionRecall ReleaseCounts(const std::vector<int>& true_labels,
+                              const std::vector<int>& predicted, double base_recall);
+// The same for one class (recall not multiplied).
+PrecisionRecall ReleaseCountsOfClass(const std::vector<int>& true_labels,
+                                     const std::vector<int>& predicted, int label);
+
+struct LabelledBox {
+  int label = 0;       // class, >= 1
+  double score = 0;    // detections only
+  Cuboid cuboid;
+};
+
+// The detections' matches in one frame: for each detection the index of the truth it took, or
+// -1 (greedy by decreasing score, the highest IoU above `iou` of its class).
+std::vector<int> MatchOneToOne(const std::vector<LabelledBox>& detections,
+                               const std::vector<LabelledBox>& truth, double iou);
+
+// One-to-one precision and recall over frames.
+PrecisionRecall OneToOne(const std::vector<std::vector<LabelledBox>>& detections,
+                         const std::vector<std::vector<LabelledBox>>& truth, double iou);
+
+struct AveragePrecision {
+  std::vector<double> per_class;  // index l - 1; NaN where the class has no ground truth
+  std::vector<int> truth_count;   // ground-truth cuboids per class
+  double mean = 0;                // over classes with ground truth
+};
+AveragePrecision AveragePrecisionPerClass(const std::vector<std::vector<LabelledBox>>& detections,
+                                          const std::vector<std::vector<LabelledBox>>& truth,
+                                          int classes, double iou);
+
+}  // namespace hs

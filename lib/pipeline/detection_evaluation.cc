@@ -1,0 +1,237 @@
+#include "lib/pipeline/detection_evaluation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "lib/geometry/iou3d.h"
+#include "lib/pipeline/crf_stage.h"
+#include "lib/pipeline/features_stage.h"
+#include "lib/pipeline/frame_data.h"
+#include "lib/pipeline/unary_evaluation.h"
+
+namespace hs {
+namespace {
+
+// One frame's labels under one configuration at one K.
+struct FrameLabelsAtK {
+  std::vector<int> labels;             // per considered candidate
+  std::vector<LabelledBox> detections;  // the candidates labelled as objects
+  std::vector<LabelledBox> hypotheses;  // every candidate with its best class and score (AP)
+};
+
+// The baseline: argmax over classes of a * seg_l + b * geo_l + bias_l, scored by the softmax.
+FrameLabelsAtK Baseline(const holiscene::FrameUnaries& f, int k, const UnaryEvaluation& u) {
+  FrameLabelsAtK out;
+  const int C = static_cast<int>(u.classes.size());
+  const int n = std::min(k, f.candidates_size());
+  for (int i = 0; i < n; ++i) {
+    const holiscene::CuboidUnaries& c = f.candidates(i);
+    std::vector<double> s(C);
+    for (int l = 0; l < C; ++l)
+      s[l] = u.weight_segmentation * c.segmentation(l + 1) + u.weight_geometry * c.geometry(l) +
+             (l < static_cast<int>(u.bias.size()) ? u.bias[l] : 0.0);
+    const int best = static_cast<int>(std::max_element(s.begin(), s.end()) - s.begin());
+    double z = 0;
+    for (double v : s) z += std::exp(v - s[best]);
+    out.labels.push_back(best + 1);
+    out.detections.push_back({best + 1, 1.0 / z, CuboidFromProto(c.cuboid())});
+    out.hypotheses.push_back(out.detections.back());
+  }
+  return out;
+}
+
+StatusOr<FrameLabelsAtK> FromScores(ArtifactStore& store, const StageKey& scores,
+                                    const holiscene::FrameUnaries& f, int k) {
+  holiscene::FrameLabels labels;
+  const std::string key = scores.ItemKey(f.frame_id());
+  HS_RETURN_IF_ERROR(store.Get(key, &labels));
+  for (const holiscene::LabelsAtK& r : labels.results()) {
+    if (r.k() != k) continue;
+    FrameLabelsAtK out;
+    out.labels.assign(r.labels().begin(), r.labels().end());
+    for (const holiscene::Detection& d : r.detections())
+      out.detections.push_back({d.label(), d.score(), CuboidFromProto(d.cuboid())});
+    for (const holiscene::Detection& d : r.hypotheses())
+      out.hypotheses.push_back({d.label(), d.score(), CuboidFromProto(d.cuboid())});
+    return out;
+  }
+  return Status::Corruption(fmt::format("{}: no labels at K = {}", key, k));
+}
+
+}  // namespace
+
+StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context) {
+  ArtifactStore& store = *context.store;
+  DetectionEvaluation e;
+  HS_ASSIGN_OR_RETURN(e.split, EvalSplit(context));
+  HS_ASSIGN_OR_RETURN(const CrfStageKeys keys, CrfKeys(context));
+  HS_ASSIGN_OR_RETURN(const UnaryEvaluation unaries, EvaluateUnaries(context));
+  HS_ASSIGN_OR_RETURN(std::vector<holiscene::FrameUnaries> all_frames,
+                      ReadFeatureFrames(store, keys.features));
+  const std::vector<const holiscene::FrameUnaries*> frames = EvalFrames(all_frames, e.split);
+  e.frames = static_cast<int>(frames.size());
+  e.ks = CrfScoreKs(context.experiment->crf());
+  std::sort(e.ks.begin(), e.ks.end());
+  e.classes = unaries.classes;
+  const int C = static_cast<int>(e.classes.size());
+  const double match_iou = context.experiment->features().match_iou();
+
+  std::vector<const CrfStageKeys::Entry*> configs;
+  e.configurations.push_back("baseline");
+  for (const auto& entry : keys.configurations)
+    if (entry.configuration.on_candidates) {
+      if (!RequireComplete(store, entry.scores).ok())
+        return Status::FailedPrecondition(fmt::format(
+            "crf-scores \"{}\" ({}) is not complete: run hs-train-crf and hs-score first",
+            entry.configuration.name, entry.scores.ToString()));
+      configs.push_back(&entry);
+      e.configurations.push_back(entry.configuration.name);
+    }
+  const int n_configs = static_cast<int>(e.configurations.size());
+
+  // The truth of every frame.
+  std::vector<std::vector<LabelledBox>> truth(frames.size());
+  e.class_count.assign(C, 0);
+  for (size_t f = 0; f < frames.size(); ++f)
+    for (const holiscene::CuboidUnaries& t : frames[f]->truth())
+      if (t.true_class() >= 1 && t.true_class() <= C) {
+        truth[f].push_back({t.true_class(), 0, CuboidFromProto(t.cuboid())});
+        ++e.class_count[t.true_class() - 1];
+        ++e.objects;
+      }
+  auto labels_of = [&](int config, size_t f, int k) -> StatusOr<FrameLabelsAtK> {
+    if (config == 0) return Baseline(*frames[f], k, unaries);
+    return FromScores(store, configs[config - 1]->scores, *frames[f], k);
+  };
+
+  e.per_class_k = e.ks.empty() ? 15 : e.ks[0];
+  for (int k : e.ks)
+    if (std::abs(k - 15) < std::abs(e.per_class_k - 15)) e.per_class_k = k;
+  e.ap_k = e.ks.empty() ? 0 : e.ks.back();
+  e.per_class.assign(n_configs, {});
+  for (int k : e.ks) {
+    // Base recall at K: truth covered by one of the first K candidates.
+    int64_t covered = 0;
+    std::vector<int> true_labels;  // of every considered candidate, all frames
+    for (size_t f = 0; f < frames.size(); ++f) {
+      const int n = std::min(k, frames[f]->candidates_size());
+      std::vector<Cuboid> candidates;
+      for (int i = 0; i < n; ++i) {
+        candidates.push_back(CuboidFromProto(frames[f]->candidates(i).cuboid()));
+        true_labels.push_back(std::clamp(frames[f]->candidates(i).true_class(), 0, C));
+      }
+      for (const LabelledBox& t : truth[f])
+        covered += std::any_of(candidates.begin(), candidates.end(), [&](const Cuboid& c) {
+          return IoU3d(c, t.cuboid) >= match_iou;
+        });
+    }
+    const double base_recall = e.objects > 0 ? double(covered) / e.objects : 0.0;
+    e.base_recall.push_back(base_recall);
+    std::vector<PrecisionRecall> release_row, one_row;
+    for (int c = 0; c < n_configs; ++c) {
+      std::vector<int> predicted;
+      std::vector<std::vector<LabelledBox>> detections(frames.size()), hypotheses(frames.size());
+      for (size_t f = 0; f < frames.size(); ++f) {
+        HS_ASSIGN_OR_RETURN(FrameLabelsAtK l, labels_of(c, f, k));
+        const int n = std::min(k, frames[f]->candidates_size());
+        if (static_cast<int>(l.labels.size()) != n)
+          return Status::Corruption(fmt::format("{}: {} labels at K = {} for {} candidates",
+                                                frames[f]->frame_id(), l.labels.size(), k, n));
+        predicted.insert(predicted.end(), l.labels.begin(), l.labels.end());
+        detections[f] = std::move(l.detections);
+        hypotheses[f] = std::move(l.hypotheses);
+      }
+      release_row.push_back(ReleaseCounts(true_labels, predicted, base_recall));
+      one_row.push_back(OneToOne(detections, truth, 0.5));
+      if (k == e.per_class_k) {
+        for (int l = 1; l <= C; ++l)
+          e.per_class[c].push_back(ReleaseCountsOfClass(true_labels, predicted, l));
+      }
+      if (k == e.ap_k) {
+        e.ap_25.push_back(AveragePrecisionPerClass(hypotheses, truth, C, 0.25));
+        e.ap_50.push_back(AveragePrecisionPerClass(hypotheses, truth, C, 0.5));
+      }
+    }
+    e.release.push_back(std::move(release_row));
+    e.one_to_one.push_back(std::move(one_row));
+  }
+  return e;
+}
+
+namespace {
+
+nlohmann::json Figures(const PrecisionRecall& r) {
+  return {{"recall", r.recall}, {"precision", r.precision}, {"f1", r.f1},
+          {"tp", r.tp}, {"fp", r.fp}, {"fn", r.fn}};
+}
+
+nlohmann::json ApJsonOf(const AveragePrecision& ap, const std::vector<std::string>& classes) {
+  nlohmann::json per_class = nlohmann::json::object();
+  for (size_t l = 0; l < classes.size() && l < ap.per_class.size(); ++l)
+    if (ap.truth_count[l] > 0) per_class[classes[l]] = ap.per_class[l];
+  return {{"mAP", ap.mean}, {"per_class", per_class}};
+}
+
+}  // namespace
+
+std::string DetectJson(const DetectionEvaluation& e) {
+  nlohmann::json by_k = nlohmann::json::object(), one = nlohmann::json::object(),
+                 base = nlohmann::json::object();
+  for (size_t k = 0; k < e.ks.size(); ++k) {
+    nlohmann::json row = nlohmann::json::object(), row1 = nlohmann::json::object();
+    for (size_t c = 0; c < e.configurations.size(); ++c) {
+      row[e.configurations[c]] = Figures(e.release[k][c]);
+      row1[e.configurations[c]] = Figures(e.one_to_one[k][c]);
+    }
+    by_k[std::to_string(e.ks[k])] = row;
+    one[std::to_string(e.ks[k])] = row1;
+    base[std::to_string(e.ks[k])] = e.base_recall[k];
+  }
+  nlohmann::json j = {{"split", e.split}, {"frames", e.frames},     {"objects", e.objects},
+                      {"K", by_k},        {"one_to_one", one},      {"base_recall", base},
+                      {"configurations", e.configurations}};
+  return j.dump(2);
+}
+
+std::string PerClassJson(const DetectionEvaluation& e) {
+  const int m_max = e.class_count.empty()
+                        ? 0 : *std::max_element(e.class_count.begin(), e.class_count.end());
+  nlohmann::json classes = nlohmann::json::array();
+  for (size_t l = 0; l < e.classes.size(); ++l) {
+    nlohmann::json f1 = nlohmann::json::object(), reweighted = nlohmann::json::object();
+    for (size_t c = 0; c < e.configurations.size(); ++c) {
+      const double v = e.per_class[c].empty() ? 0.0 : e.per_class[c][l].f1;
+      f1[e.configurations[c]] = v;
+      reweighted[e.configurations[c]] = m_max > 0 ? v * e.class_count[l] / m_max : 0.0;
+    }
+    classes.push_back({{"name", e.classes[l]}, {"count", e.class_count[l]}, {"f1", f1},
+                       {"reweighted_f1", reweighted}});
+  }
+  nlohmann::json j = {{"split", e.split}, {"K", e.per_class_k}, {"classes", classes},
+                      {"configurations", e.configurations}};
+  return j.dump(2);
+}
+
+std::string ApJson(const DetectionEvaluation& e) {
+  nlohmann::json configs = nlohmann::json::object();
+  for (size_t c = 0; c < e.configurations.size() && c < e.ap_25.size(); ++c)
+    configs[e.configurations[c]] = {{"iou_0.25", ApJsonOf(e.ap_25[c], e.classes)},
+                                    {"iou_0.5", ApJsonOf(e.ap_50[c], e.classes)}};
+  // The top level: the fullest model ("all" when present, else the last configuration).
+  size_t main = e.configurations.empty() ? 0 : e.configurations.size() - 1;
+  for (size_t c = 0; c < e.configurations.size(); ++c)
+    if (e.configurations[c] == "all") main = c;
+  nlohmann::json j = {{"split", e.split}, {"K", e.ap_k}, {"configurations", configs}};
+  if (main < e.ap_25.size()) {
+    j["configuration"] = e.configurations[main];
+    j["iou_0.25"] = ApJsonOf(e.ap_25[main], e.classes);
+    j["iou_0.5"] = ApJsonOf(e.ap_50[main], e.classes);
+  }
+  return j.dump(2);
+}
+
+}  // namespace hs

@@ -1,0 +1,50 @@
+// hs-eval detect / per-class / ap: the detection figures of the CRF's labels (stage crf-scores)
+// on the eval split, for every "candidates" configuration and for a context-free baseline (the
+// first K candidates labelled by the argmax over the object classes of hs-eval unaries' learned
+// segmentation + geometry combination, scored by its softmax probability):
+//   detect     per K, precision, recall and F1 by the authors' release computation (candidate
+//              labels by 3D IoU >= features.match_iou; recall times the base recall at K), and
+//              by the paper's text (one-to-one, IoU >= 0.5) (Table 2);
+//   per-class  at K = 15 (or the nearest scored K), per class the test ground-truth count m, F1
+//              by the release's per-class counts, and F1 * m / m_max (Table 3);
+//   ap         average precision per class at 3D IoU 0.25 and 0.5 at the largest scored K: every
+//              candidate is a hypothesis of its best object class by max-marginal (the baseline:
+//              by the combination), ranked across frames by score (the class's max-marginal
+//              minus the background's; the baseline: its softmax probability), whatever its MAP
+//              label (lib/eval/detection.h); and the mean over classes with test ground truth.
+// Not yet: the same against the generator's amodal boxes, SUN RGB-D's 10-class AP, stored
+// metrics artifacts.
+// Thread-safety: reads the store in its own transactions.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "lib/eval/detection.h"
+#include "lib/pipeline/stage_context.h"
+
+namespace hs {
+
+struct DetectionEvaluation {
+  std::string split;
+  int frames = 0, objects = 0;
+  std::vector<int> ks;
+  std::vector<double> base_recall;              // per K
+  std::vector<std::string> configurations;      // "baseline", then the candidate configurations
+  std::vector<std::vector<PrecisionRecall>> release, one_to_one;  // [K][configuration]
+  // Table 3.
+  int per_class_k = 0;
+  std::vector<std::string> classes;
+  std::vector<int> class_count;                  // test ground truth per class
+  std::vector<std::vector<PrecisionRecall>> per_class;  // [configuration][class]
+  // AP.
+  int ap_k = 0;
+  std::vector<AveragePrecision> ap_25, ap_50;    // [configuration]
+};
+
+StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context);
+std::string DetectJson(const DetectionEvaluation& e);
+std::string PerClassJson(const DetectionEvaluation& e);
+std::string ApJson(const DetectionEvaluation& e);
+
+}  // namespace hs

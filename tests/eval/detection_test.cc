@@ -1,0 +1,79 @@
+#include "lib/eval/detection.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+namespace hs {
+namespace {
+
+Cuboid Box(double x, double size = 1.0) {
+  Cuboid c;
+  c.centre = {x, 0, 0.5};
+  c.size = {size, size, size};
+  return c;
+}
+
+TEST(Detection, ReleaseCountsAsTheAuthorsCountThem) {
+  // true:      1  1  2  0  0  3
+  // predicted: 1  2  0  0  1  3
+  // tp = 2 (the first 1 and the 3), fn = 2 (1 -> 2, 2 -> 0), fp = 1 (0 -> 1).
+  const std::vector<int> truth = {1, 1, 2, 0, 0, 3}, predicted = {1, 2, 0, 0, 1, 3};
+  const PrecisionRecall r = ReleaseCounts(truth, predicted, 0.5);
+  EXPECT_EQ(r.tp, 2);
+  EXPECT_EQ(r.fn, 2);
+  EXPECT_EQ(r.fp, 1);
+  EXPECT_DOUBLE_EQ(r.precision, 2.0 / 3);
+  EXPECT_DOUBLE_EQ(r.recall, 0.5 * 0.5);
+  EXPECT_DOUBLE_EQ(r.f1, 2 * (2.0 / 3) * 0.25 / (2.0 / 3 + 0.25));
+  // Class 1: tp 1, fn 1 (predicted 2), fp 1 (a background predicted 1).
+  const PrecisionRecall c1 = ReleaseCountsOfClass(truth, predicted, 1);
+  EXPECT_EQ(c1.tp, 1);
+  EXPECT_EQ(c1.fn, 1);
+  EXPECT_EQ(c1.fp, 1);
+  EXPECT_DOUBLE_EQ(c1.recall, 0.5);
+  // Class 2: never right: precision and F1 are 0, not NaN.
+  const PrecisionRecall c2 = ReleaseCountsOfClass(truth, predicted, 2);
+  EXPECT_EQ(c2.precision, 0.0);
+  EXPECT_EQ(c2.f1, 0.0);
+}
+
+TEST(Detection, OneToOneMatchesEachTruthOnce) {
+  // Two detections of the same object: the higher-scoring one matches, the other is a false
+  // positive; a detection of the wrong class does not match.
+  const std::vector<LabelledBox> truth = {{1, 0, Box(0)}, {2, 0, Box(5)}};
+  const std::vector<LabelledBox> detections = {
+      {1, 0.2, Box(0.05)}, {1, 0.9, Box(0.1)}, {1, 0.5, Box(5)}};
+  const std::vector<int> m = MatchOneToOne(detections, truth, 0.5);
+  EXPECT_EQ(m[1], 0);
+  EXPECT_EQ(m[0], -1);
+  EXPECT_EQ(m[2], -1);
+  const PrecisionRecall r = OneToOne({detections}, {truth}, 0.5);
+  EXPECT_DOUBLE_EQ(r.precision, 1.0 / 3);
+  EXPECT_DOUBLE_EQ(r.recall, 0.5);
+}
+
+TEST(Detection, AveragePrecisionIntegratesTheInterpolatedCurve) {
+  // One class, two frames, three truths. Ranked detections: TP, FP, TP, (truth 3 never found).
+  // Precision 1, 1/2, 2/3 at recall 1/3, 1/3, 2/3: interpolated 1, 2/3, 2/3 -> AP = 1/3 * 1 +
+  // 1/3 * 2/3 = 5/9.
+  const std::vector<std::vector<LabelledBox>> truth = {{{1, 0, Box(0)}, {1, 0, Box(3)}},
+                                                       {{1, 0, Box(0)}}};
+  const std::vector<std::vector<LabelledBox>> detections = {
+      {{1, 0.9, Box(0)}, {1, 0.8, Box(10)}}, {{1, 0.7, Box(0)}}};
+  const AveragePrecision ap = AveragePrecisionPerClass(detections, truth, 2, 0.5);
+  EXPECT_NEAR(ap.per_class[0], 5.0 / 9, 1e-12);
+  EXPECT_TRUE(std::isnan(ap.per_class[1]));  // no truth of class 2
+  EXPECT_EQ(ap.truth_count[0], 3);
+  EXPECT_NEAR(ap.mean, 5.0 / 9, 1e-12);
+  // A duplicate detection of an already matched truth is a false positive.
+  const AveragePrecision dup =
+      AveragePrecisionPerClass({{{1, 0.9, Box(0)}, {1, 0.8, Box(0)}}}, {{{1, 0, Box(0)}}}, 1, 0.5);
+  EXPECT_NEAR(dup.per_class[0], 1.0, 1e-12);  // recall reaches 1 at precision 1 first
+  // Perfect detections give AP 1; none give 0.
+  EXPECT_NEAR(AveragePrecisionPerClass({{{1, 1, Box(0)}}}, {{{1, 0, Box(0)}}}, 1, 0.25).mean, 1.0, 1e-12);
+  EXPECT_EQ(AveragePrecisionPerClass({{}}, {{{1, 0, Box(0)}}}, 1, 0.25).mean, 0.0);
+}
+
+}  // namespace
+}  // namespace hs
