@@ -181,9 +181,16 @@ int main(int argc, char** argv) {
     } else {
       std::printf("ap: detections at K = %d, %s split; mAP (%%) at 3D IoU 0.25 / 0.5\n",
                   e->ap_k, e->split.c_str());
-      for (size_t c = 0; c < e->configurations.size() && c < e->ap_25.size(); ++c)
-        std::printf("  %-16s %5.1f / %5.1f\n", e->configurations[c].c_str(),
+      if (e->amodal)
+        std::printf("  %-16s %13s   against the generator's whole boxes\n", "", "");
+      for (size_t c = 0; c < e->configurations.size() && c < e->ap_25.size(); ++c) {
+        std::printf("  %-16s %5.1f / %5.1f", e->configurations[c].c_str(),
                     100 * e->ap_25[c].mean, 100 * e->ap_50[c].mean);
+        if (c < e->amodal_ap_25.size())
+          std::printf("   %5.1f / %5.1f", 100 * e->amodal_ap_25[c].mean,
+                      100 * e->amodal_ap_50[c].mean);
+        std::printf("\n");
+      }
     }
     return 0;
   }

@@ -9,6 +9,7 @@
 
 #include "lib/geometry/iou3d.h"
 #include "lib/pipeline/crf_stage.h"
+#include "lib/pipeline/evaluate.h"
 #include "lib/pipeline/features_stage.h"
 #include "lib/pipeline/frame_data.h"
 #include "lib/pipeline/unary_evaluation.h"
@@ -103,6 +104,20 @@ StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context) {
         ++e.class_count[t.true_class() - 1];
         ++e.objects;
       }
+  // The same objects' amodal boxes, where the generator says.
+  HS_ASSIGN_OR_RETURN(const auto amodal_boxes, AmodalBoxes(context));
+  e.amodal = !amodal_boxes.empty();
+  std::vector<std::vector<LabelledBox>> amodal(frames.size());
+  for (size_t f = 0; e.amodal && f < frames.size(); ++f) {
+    auto it = amodal_boxes.find(frames[f]->frame_id());
+    if (it == amodal_boxes.end()) continue;
+    for (const holiscene::CuboidUnaries& t : frames[f]->truth())
+      if (t.true_class() >= 1 && t.true_class() <= C && t.object() >= 0 &&
+          t.object() < static_cast<int>(it->second.size()) && it->second[t.object()]) {
+        amodal[f].push_back({t.true_class(), 0, *it->second[t.object()]});
+        ++e.amodal_objects;
+      }
+  }
   auto labels_of = [&](int config, size_t f, int k) -> StatusOr<FrameLabelsAtK> {
     if (config == 0) return Baseline(*frames[f], k, unaries);
     return FromScores(store, configs[config - 1]->scores, *frames[f], k);
@@ -131,7 +146,7 @@ StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context) {
     }
     const double base_recall = e.objects > 0 ? double(covered) / e.objects : 0.0;
     e.base_recall.push_back(base_recall);
-    std::vector<PrecisionRecall> release_row, one_row;
+    std::vector<PrecisionRecall> release_row, one_row, amodal_row;
     for (int c = 0; c < n_configs; ++c) {
       std::vector<int> predicted;
       std::vector<std::vector<LabelledBox>> detections(frames.size()), hypotheses(frames.size());
@@ -147,6 +162,7 @@ StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context) {
       }
       release_row.push_back(ReleaseCounts(true_labels, predicted, base_recall));
       one_row.push_back(OneToOne(detections, truth, 0.5));
+      if (e.amodal) amodal_row.push_back(OneToOne(detections, amodal, 0.5));
       if (k == e.per_class_k) {
         for (int l = 1; l <= C; ++l)
           e.per_class[c].push_back(ReleaseCountsOfClass(true_labels, predicted, l));
@@ -154,10 +170,15 @@ StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context) {
       if (k == e.ap_k) {
         e.ap_25.push_back(AveragePrecisionPerClass(hypotheses, truth, C, 0.25));
         e.ap_50.push_back(AveragePrecisionPerClass(hypotheses, truth, C, 0.5));
+        if (e.amodal) {
+          e.amodal_ap_25.push_back(AveragePrecisionPerClass(hypotheses, amodal, C, 0.25));
+          e.amodal_ap_50.push_back(AveragePrecisionPerClass(hypotheses, amodal, C, 0.5));
+        }
       }
     }
     e.release.push_back(std::move(release_row));
     e.one_to_one.push_back(std::move(one_row));
+    if (e.amodal) e.amodal_one_to_one.push_back(std::move(amodal_row));
   }
   return e;
 }
@@ -194,6 +215,16 @@ std::string DetectJson(const DetectionEvaluation& e) {
   nlohmann::json j = {{"split", e.split}, {"frames", e.frames},     {"objects", e.objects},
                       {"K", by_k},        {"one_to_one", one},      {"base_recall", base},
                       {"configurations", e.configurations}};
+  if (e.amodal) {
+    nlohmann::json amodal = nlohmann::json::object();
+    for (size_t k = 0; k < e.ks.size(); ++k) {
+      nlohmann::json row = nlohmann::json::object();
+      for (size_t c = 0; c < e.configurations.size(); ++c)
+        row[e.configurations[c]] = Figures(e.amodal_one_to_one[k][c]);
+      amodal[std::to_string(e.ks[k])] = row;
+    }
+    j["amodal"] = {{"objects", e.amodal_objects}, {"one_to_one", amodal}};
+  }
   return j.dump(2);
 }
 
@@ -218,9 +249,14 @@ std::string PerClassJson(const DetectionEvaluation& e) {
 
 std::string ApJson(const DetectionEvaluation& e) {
   nlohmann::json configs = nlohmann::json::object();
-  for (size_t c = 0; c < e.configurations.size() && c < e.ap_25.size(); ++c)
+  for (size_t c = 0; c < e.configurations.size() && c < e.ap_25.size(); ++c) {
     configs[e.configurations[c]] = {{"iou_0.25", ApJsonOf(e.ap_25[c], e.classes)},
                                     {"iou_0.5", ApJsonOf(e.ap_50[c], e.classes)}};
+    if (c < e.amodal_ap_25.size())
+      configs[e.configurations[c]]["amodal"] = {
+          {"iou_0.25", ApJsonOf(e.amodal_ap_25[c], e.classes)},
+          {"iou_0.5", ApJsonOf(e.amodal_ap_50[c], e.classes)}};
+  }
   // The top level: the fullest model ("all" when present, else the last configuration).
   size_t main = e.configurations.empty() ? 0 : e.configurations.size() - 1;
   for (size_t c = 0; c < e.configurations.size(); ++c)
@@ -230,6 +266,9 @@ std::string ApJson(const DetectionEvaluation& e) {
     j["configuration"] = e.configurations[main];
     j["iou_0.25"] = ApJsonOf(e.ap_25[main], e.classes);
     j["iou_0.5"] = ApJsonOf(e.ap_50[main], e.classes);
+    if (main < e.amodal_ap_25.size())
+      j["amodal"] = {{"iou_0.25", ApJsonOf(e.amodal_ap_25[main], e.classes)},
+                     {"iou_0.5", ApJsonOf(e.amodal_ap_50[main], e.classes)}};
   }
   return j.dump(2);
 }

@@ -12,8 +12,10 @@
 //              by the combination), ranked across frames by score (the class's max-marginal
 //              minus the background's; the baseline: its softmax probability), whatever its MAP
 //              label (lib/eval/detection.h); and the mean over classes with test ground truth.
-// Not yet: the same against the generator's amodal boxes, SUN RGB-D's 10-class AP, stored
-// metrics artifacts.
+// On synthetic data (eval.synth_truth set), one-to-one detection figures and AP also against the
+// generator's true, whole (amodal) boxes of the same objects, beside the fitted truth the paper
+// uses (evaluate.h AmodalBoxes).
+// Not yet: SUN RGB-D's 10-class AP, stored metrics artifacts.
 // Thread-safety: reads the store in its own transactions.
 #pragma once
 
@@ -40,6 +42,11 @@ struct DetectionEvaluation {
   // AP.
   int ap_k = 0;
   std::vector<AveragePrecision> ap_25, ap_50;    // [configuration]
+  // Against the amodal boxes (synthetic data only; empty otherwise).
+  bool amodal = false;
+  int amodal_objects = 0;
+  std::vector<std::vector<PrecisionRecall>> amodal_one_to_one;  // [K][configuration]
+  std::vector<AveragePrecision> amodal_ap_25, amodal_ap_50;
 };
 
 StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context);

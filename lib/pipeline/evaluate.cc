@@ -156,6 +156,58 @@ StatusOr<LayoutEvaluation> EvaluateLayout(const StageContext& context) {
   return e;
 }
 
+namespace {
+
+// Our room frame -> the synthetic room frame, through the true camera pose and the estimated
+// layout: p_synth = synth_from_ours * p_ours + position.
+struct SynthPose {
+  Eigen::Matrix3d synth_from_ours;
+  Eigen::Vector3d position;
+};
+StatusOr<SynthPose> SynthPoseOf(ArtifactStore& store, const StageKey& layout_key,
+                                const std::string& item, const holiscene::SynthFrameTruth& truth) {
+  holiscene::RoomLayout layout;
+  HS_RETURN_IF_ERROR(store.Get(layout_key.ItemKey(item), &layout));
+  SynthPose pose;
+  pose.synth_from_ours = ToMatrix(truth.camera().room_from_camera()) *
+                         ToMatrix(layout.room_from_camera()).transpose();
+  pose.position = {truth.camera().position().x(), truth.camera().position().y(),
+                   truth.camera().position().z()};
+  return pose;
+}
+
+}  // namespace
+
+StatusOr<std::map<std::string, std::vector<std::optional<Cuboid>>>> AmodalBoxes(
+    const StageContext& context) {
+  ArtifactStore& store = *context.store;
+  std::map<std::string, std::vector<std::optional<Cuboid>>> out;
+  HS_ASSIGN_OR_RETURN(auto synth, LoadSynthTruth(context));
+  if (synth.empty()) return out;
+  HS_ASSIGN_OR_RETURN(StageKey layout_key, LayoutStageKey(context));
+  HS_ASSIGN_OR_RETURN(StageKey gt_key, GtCuboidsStageKey(context));
+  HS_RETURN_IF_ERROR(RequireComplete(store, gt_key));
+  for (const auto& [item, truth] : synth) {
+    holiscene::FrameTruth fitted;
+    const Status found = store.Get(gt_key.ItemKey(item), &fitted);
+    if (found.IsNotFound()) continue;
+    HS_RETURN_IF_ERROR(found);
+    HS_ASSIGN_OR_RETURN(const SynthPose pose, SynthPoseOf(store, layout_key, item, truth));
+    // The synthetic room frame -> ours: p_ours = M^T (p_synth - position).
+    std::map<std::pair<int, int>, Cuboid> by_id;
+    for (const auto& t : truth.objects())
+      by_id[{t.label(), t.instance()}] =
+          MovedBy(CuboidFromProto(t.cuboid()), pose.synth_from_ours.transpose(),
+                  -pose.synth_from_ours.transpose() * pose.position);
+    std::vector<std::optional<Cuboid>>& boxes = out[item];
+    for (const auto& o : fitted.objects()) {
+      auto it = by_id.find({o.label(), o.instance()});
+      boxes.push_back(it == by_id.end() ? std::nullopt : std::optional<Cuboid>(it->second));
+    }
+  }
+  return out;
+}
+
 StatusOr<GtFitEvaluation> EvaluateGtFit(const StageContext& context) {
   ArtifactStore& store = *context.store;
   HS_ASSIGN_OR_RETURN(StageKey layout_key, LayoutStageKey(context));
@@ -179,13 +231,9 @@ StatusOr<GtFitEvaluation> EvaluateGtFit(const StageContext& context) {
     const holiscene::SynthFrameTruth& truth = it->second;
     holiscene::FrameTruth fitted;
     HS_RETURN_IF_ERROR(store.Get(gt_key.ItemKey(item), &fitted));
-    holiscene::RoomLayout layout;
-    HS_RETURN_IF_ERROR(store.Get(layout_key.ItemKey(item), &layout));
-    // Our room frame -> the synthetic room frame, through the true camera pose.
-    const Eigen::Matrix3d synth_from_ours = ToMatrix(truth.camera().room_from_camera()) *
-                                            ToMatrix(layout.room_from_camera()).transpose();
-    const Eigen::Vector3d position(truth.camera().position().x(), truth.camera().position().y(),
-                                   truth.camera().position().z());
+    HS_ASSIGN_OR_RETURN(const SynthPose pose, SynthPoseOf(store, layout_key, item, truth));
+    const Eigen::Matrix3d& synth_from_ours = pose.synth_from_ours;
+    const Eigen::Vector3d& position = pose.position;
     std::map<std::pair<int, int>, const holiscene::GroundTruthObject*> by_id;
     for (const auto& o : fitted.objects()) {
       if (o.ignored()) {

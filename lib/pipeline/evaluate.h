@@ -7,11 +7,14 @@
 // Thread-safety: each call reads the store in its own transactions.
 #pragma once
 
+#include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "lib/eval/boundary_benchmark.h"
 #include "lib/eval/stats.h"
+#include "lib/geometry/cuboid.h"
 #include "lib/pipeline/stage_context.h"
 
 namespace hs {
@@ -46,6 +49,13 @@ struct BoundaryEvaluation {
   // computed in the same run on the same working-size frames).
   std::vector<std::pair<std::string, BoundaryScores>> scores;
 };
+
+// The generator's true (amodal) box of every fitted ground-truth object of every synthetic
+// frame, in that frame's room frame (through the true camera pose and the estimated layout),
+// matched by (label, instance): per frame, one entry per FrameTruth object, nullopt where the
+// generator has none. Empty when eval.synth_truth is not set.
+StatusOr<std::map<std::string, std::vector<std::optional<Cuboid>>>> AmodalBoxes(
+    const StageContext& context);
 
 StatusOr<LayoutEvaluation> EvaluateLayout(const StageContext& context);
 StatusOr<GtFitEvaluation> EvaluateGtFit(const StageContext& context);

@@ -26,12 +26,14 @@
 
 #include "lib/core/proto_text.h"
 #include "lib/features/geometry_features.h"
+#include "lib/geometry/iou3d.h"
 #include "lib/pipeline/boundary_stage.h"
-#include "lib/pipeline/dataset_stage.h"
-#include "lib/pipeline/descriptor_stage.h"
 #include "lib/pipeline/crf_evaluation.h"
 #include "lib/pipeline/crf_stage.h"
+#include "lib/pipeline/dataset_stage.h"
+#include "lib/pipeline/descriptor_stage.h"
 #include "lib/pipeline/detection_evaluation.h"
+#include "lib/pipeline/evaluate.h"
 #include "lib/pipeline/features_stage.h"
 #include "lib/pipeline/frame_data.h"
 #include "lib/pipeline/gt_cuboids_stage.h"
@@ -483,6 +485,31 @@ TEST_F(UnaryStagesTest, CrfStagesLearnScoreCacheAndReadBack) {
   EXPECT_NE(detect_json.find("\"one_to_one\""), std::string::npos);
   EXPECT_NE(ApJson(*detections).find("\"iou_0.25\""), std::string::npos);
   EXPECT_NE(PerClassJson(*detections).find("\"reweighted_f1\""), std::string::npos);
+  EXPECT_FALSE(detections->amodal);  // no eval.synth_truth
+  // With the generator's truth: the same objects' whole boxes, in our room frame (a wrong
+  // transform would put them metres off their fitted boxes).
+  holiscene::ExperimentConfig with_truth = e;
+  with_truth.mutable_eval()->set_synth_truth(dir_->Sub("synth") + "/truth.pb");
+  const StageContext truth_context = ContextFor(**store, with_truth);
+  auto amodal = AmodalBoxes(truth_context);
+  ASSERT_TRUE(amodal.ok()) << amodal.status().ToString();
+  std::vector<double> ious;
+  for (const auto& [item, boxes] : *amodal) {
+    holiscene::FrameUnaries f;
+    ASSERT_TRUE((*store)->Get(keys->features.ItemKey(item), &f).ok());
+    for (const holiscene::CuboidUnaries& t : f.truth())
+      if (t.object() >= 0 && t.object() < static_cast<int>(boxes.size()) && boxes[t.object()])
+        ious.push_back(IoU3d(CuboidFromProto(t.cuboid()), *boxes[t.object()]));
+  }
+  ASSERT_GT(ious.size(), 10u);
+  std::sort(ious.begin(), ious.end());
+  EXPECT_GT(ious[ious.size() / 2], 0.2) << "median IoU of fitted and whole boxes";
+  auto with_amodal = EvaluateDetections(truth_context);
+  ASSERT_TRUE(with_amodal.ok()) << with_amodal.status().ToString();
+  EXPECT_TRUE(with_amodal->amodal);
+  EXPECT_GT(with_amodal->amodal_objects, 0);
+  EXPECT_LE(with_amodal->amodal_objects, with_amodal->objects);
+  EXPECT_NE(DetectJson(*with_amodal).find("\"amodal\""), std::string::npos);
 }
 
 TEST_F(UnaryStagesTest, CrfTrainingKilledAfterACheckpointResumesToTheSameWeights) {
