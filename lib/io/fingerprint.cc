@@ -2,10 +2,6 @@
 
 #include <filesystem>
 #include <fstream>
-#include <map>
-#include <optional>
-#include <mutex>
-#include <tuple>
 
 #include <fmt/format.h>
 
@@ -13,19 +9,6 @@
 
 namespace hs {
 namespace fs = std::filesystem;
-namespace {
-
-// Every stage key re-derives the dataset's key, so one process fingerprints the same files many
-// times: a file's content hash is kept for the process, keyed by its path, size and modification
-// time (a file changed in between gets a new entry).
-using FileStamp = std::tuple<std::string, uint64_t, int64_t>;
-std::mutex memo_mutex;
-std::map<FileStamp, Hash128>& Memo() {
-  static auto* memo = new std::map<FileStamp, Hash128>;
-  return *memo;
-}
-
-}  // namespace
 
 StatusOr<Hash128> FingerprintFiles(const std::vector<std::string>& paths) {
   Hasher h;
@@ -38,24 +21,10 @@ StatusOr<Hash128> FingerprintFiles(const std::vector<std::string>& paths) {
     h.AddString(fs::path(path).filename().string());
     h.AddU64(size);
     if (size <= kFullHashBytes) {
-      const auto mtime = fs::last_write_time(path, ec);
-      const FileStamp stamp{fs::absolute(path).lexically_normal().string(), size,
-                            ec ? 0 : static_cast<int64_t>(mtime.time_since_epoch().count())};
-      std::optional<Hash128> content;
-      if (!ec) {
-        std::lock_guard<std::mutex> lock(memo_mutex);
-        if (auto it = Memo().find(stamp); it != Memo().end()) content = it->second;
-      }
-      if (!content) {
-        std::string bytes;
-        HS_RETURN_IF_ERROR(ReadFileToString(path, &bytes));
-        content = HashBytes128(bytes);
-        if (!ec) {
-          std::lock_guard<std::mutex> lock(memo_mutex);
-          Memo().emplace(stamp, *content);
-        }
-      }
-      h.AddU64(content->high).AddU64(content->low);
+      std::string bytes;
+      HS_RETURN_IF_ERROR(ReadFileToString(path, &bytes));
+      const Hash128 content = HashBytes128(bytes);
+      h.AddU64(content.high).AddU64(content.low);
       continue;
     }
     std::ifstream in(path, std::ios::binary);

@@ -94,20 +94,12 @@ struct FrameScene {
   std::vector<int> labels;  // graph label index of each (from true_class)
 };
 
-Status CheckUnaries(const holiscene::CuboidUnaries& u, int classes, const std::string& where) {
-  if (u.segmentation_size() != classes + 1 || u.geometry_size() != classes)
-    return Status::Corruption(fmt::format("{}: a cuboid has {} segmentation and {} geometry "
-                                          "scores, want {} and {}", where, u.segmentation_size(),
-                                          u.geometry_size(), classes + 1, classes));
-  return Status::OK();
-}
-
 StatusOr<FrameScene> SceneOf(const Configuration& config, const holiscene::FrameUnaries& frame,
                              int classes, int k, const std::string& where) {
   FrameScene scene;
   scene.input.scene_potential.assign(frame.scene_potential().begin(), frame.scene_potential().end());
   auto add = [&](const holiscene::CuboidUnaries& u, int index) -> Status {
-    HS_RETURN_IF_ERROR(CheckUnaries(u, classes, where));
+    HS_RETURN_IF_ERROR(CheckCuboidUnaries(u, classes, where));
     crf::CuboidInput in;
     in.cuboid = CuboidFromProto(u.cuboid());
     in.segmentation.assign(u.segmentation().begin(), u.segmentation().end());

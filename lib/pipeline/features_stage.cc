@@ -265,4 +265,12 @@ std::vector<const holiscene::FrameUnaries*> EvalFrames(
   return out;
 }
 
+Status CheckCuboidUnaries(const holiscene::CuboidUnaries& u, int classes, const std::string& where) {
+  if (u.segmentation_size() != classes + 1 || u.geometry_size() != classes)
+    return Status::Corruption(fmt::format("{}: a cuboid has {} segmentation and {} geometry "
+                                          "scores, want {} and {}", where, u.segmentation_size(),
+                                          u.geometry_size(), classes + 1, classes));
+  return Status::OK();
+}
+
 }  // namespace hs

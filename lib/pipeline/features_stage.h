@@ -30,6 +30,9 @@ StatusOr<StageRunSummary> RunFeaturesStage(const StageContext& context);
 // Every frame of a complete features stage, in item order.
 StatusOr<std::vector<holiscene::FrameUnaries>> ReadFeatureFrames(ArtifactStore& store,
                                                                  const StageKey& features);
+// Corruption naming `where` unless the cuboid has C + 1 segmentation and C geometry scores.
+Status CheckCuboidUnaries(const holiscene::CuboidUnaries& u, int classes, const std::string& where);
+
 // The frames of `frames` that eval split `split` evaluates (InEvalSplit), in order.
 std::vector<const holiscene::FrameUnaries*> EvalFrames(
     const std::vector<holiscene::FrameUnaries>& frames, const std::string& split);

@@ -25,10 +25,7 @@ struct GtRow {
 Status GtRows(const holiscene::FrameUnaries& f, int classes, const std::string& where,
               std::vector<GtRow>* rows) {
   for (const holiscene::CuboidUnaries& u : f.truth()) {
-    if (u.segmentation_size() != classes + 1 || u.geometry_size() != classes)
-      return Status::Corruption(fmt::format("{}: a cuboid has {} segmentation and {} geometry "
-                                            "scores, want {} and {}", where, u.segmentation_size(),
-                                            u.geometry_size(), classes + 1, classes));
+    HS_RETURN_IF_ERROR(CheckCuboidUnaries(u, classes, where));
     if (u.true_class() < 1 || u.true_class() > classes) continue;
     GtRow r;
     r.seg.assign(u.segmentation().begin() + 1, u.segmentation().end());
