@@ -71,6 +71,20 @@ void PrintProposals(const json& e) {
               Num(e, "cuboid_recall_50"));
   std::printf("  a segment of region IoU > 0.7 gives a box of 3D IoU > 0.5 for %.3f\n",
               Num(e, "cuboid_given_region_70"));
+  if (e.contains("worst") && !e["worst"].empty()) {
+    std::printf("  the frames missing most (hs-show --candidates 50 --frame ID):\n");
+    for (const json& w : e["worst"]) std::printf("    %s\n", w.get<std::string>().c_str());
+  }
+  for (const char* part : {"by_size", "by_class"}) {
+    if (!e.contains(part)) continue;
+    std::printf("  %-16s %7s %10s %10s %12s\n",
+                part == std::string("by_size") ? "visible area" : "class", "objects",
+                "region>.5", "3D IoU>.5", "fit failures");
+    for (const json& row : e[part])
+      std::printf("  %-16s %7d %10.3f %10.3f %12d\n", row.value("name", "").c_str(),
+                  row.value("objects", 0), Num(row, "region_recall_50"),
+                  Num(row, "cuboid_recall_50"), row.value("fit_failures", 0));
+  }
 }
 
 void PrintRecall(const json& e) {

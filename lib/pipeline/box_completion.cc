@@ -75,9 +75,16 @@ void ExtendToFloor(double floor_height, double snap, double max_free,
     support.size.y() *= 0.8;
     support.size.z() = gap - 0.05;
     support.centre.z() = floor_height + 0.05 + support.size.z() / 2;
+    // support.Contains for every scene point, its rotation computed once (the same arithmetic).
+    const double c = std::cos(support.yaw), s = std::sin(support.yaw);
+    const Eigen::Vector3d half = 0.5 * support.size;
     int under = 0;
-    for (size_t i = 0; i < scene.points.size(); ++i)
-      if (scene.object[i] != self && support.Contains(scene.points[i])) ++under;
+    for (size_t i = 0; i < scene.points.size(); ++i) {
+      const Eigen::Vector3d d = scene.points[i] - support.centre;
+      if (scene.object[i] == self || !(std::abs(d.z()) <= half.z())) continue;
+      if (std::abs(c * d.x() + s * d.y()) <= half.x() && std::abs(-s * d.x() + c * d.y()) <= half.y())
+        ++under;
+    }
     if (under >= 10) return;
     if (SeenEmptyFraction(below, camera_from_room, k, measured) > max_free) return;
   }

@@ -8,6 +8,7 @@
 #include <optional>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include <Eigen/Dense>
 #include <fmt/format.h>
@@ -434,6 +435,65 @@ StatusOr<RecallEvaluation> EvaluateRecall(const StageContext& context) {
   return e;
 }
 
+cv::Mat ObjectMaskOnGrid(const cv::Mat& labels, const cv::Mat& instances,
+                         const holiscene::GroundTruthObject& object, int width, int height) {
+  cv::Mat m(height, width, CV_8UC1, cv::Scalar(0));
+  const int factor = width > 0 ? labels.cols / width : 0;
+  if (object.label() == 0 || factor < 1) return m;
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x) {
+      const int fx = x * factor + factor / 2, fy = y * factor + factor / 2;
+      m.at<uint8_t>(y, x) =
+          labels.at<uint16_t>(fy, fx) == object.label() &&
+          (instances.empty() || instances.at<uint16_t>(fy, fx) == object.instance());
+    }
+  return m;
+}
+
+std::string ObjectSizeBin(double image_fraction) {
+  if (image_fraction < 0.005) return "< 0.5%";
+  if (image_fraction < 0.02) return "0.5-2%";
+  if (image_fraction < 0.08) return "2-8%";
+  return ">= 8%";
+}
+
+StatusOr<std::vector<ObjectProposalOutcome>> MeasureFrameProposals(
+    const holiscene::Frame& frame, const holiscene::FrameProposals& fp,
+    const holiscene::FrameTruth& truth, const std::string& where) {
+  std::vector<ObjectProposalOutcome> out;
+  HS_ASSIGN_OR_RETURN(cv::Mat labels, LabelsOf(frame));
+  if (labels.empty()) return out;
+  HS_ASSIGN_OR_RETURN(cv::Mat instances, InstancesOf(frame));
+  const int w = fp.width(), h = fp.height();
+  const int factor = w > 0 ? labels.cols / w : 0;
+  if (factor < 1 || labels.rows / factor != h)
+    return Status::Corruption(fmt::format("{}: proposal grid {}x{} does not fit the {}x{} labels",
+                                          where, w, h, labels.cols, labels.rows));
+  std::vector<RunLengthMask> masks;
+  std::vector<std::optional<Cuboid>> boxes;
+  for (const holiscene::Proposal& p : fp.proposals()) {
+    masks.push_back(ProposalMask(fp, p));
+    boxes.push_back(p.has_cuboid() ? std::optional<Cuboid>(CuboidFromProto(p.cuboid())) : std::nullopt);
+  }
+  for (const holiscene::GroundTruthObject* o : EvaluatedObjects(truth)) {
+    if (o->label() == 0) continue;  // a given box without a mask
+    const cv::Mat m = ObjectMaskOnGrid(labels, instances, *o, w, h);
+    const RunLengthMask truth_mask = EncodeMask(m.ptr<uint8_t>(), w, h);
+    ObjectProposalOutcome r;
+    r.object = o;
+    r.image_fraction = static_cast<double>(cv::countNonZero(m)) / (static_cast<double>(w) * h);
+    const Cuboid box = CuboidFromProto(o->cuboid());
+    for (size_t i = 0; i < masks.size(); ++i) {
+      const double region = MaskIoU(truth_mask, masks[i]);
+      const double iou = boxes[i] ? IoU3d(*boxes[i], box) : 0;
+      if (region > r.best_region_iou) r.best_region_iou = region, r.iou_of_best_region = iou;
+      r.best_iou = std::max(r.best_iou, iou);
+    }
+    out.push_back(r);
+  }
+  return out;
+}
+
 StatusOr<ProposalEvaluation> EvaluateProposals(const StageContext& context) {
   ArtifactStore& store = *context.store;
   HS_ASSIGN_OR_RETURN(StageKey dataset, DatasetStageKey(*context.experiment, context.experiment_dir));
@@ -442,64 +502,65 @@ StatusOr<ProposalEvaluation> EvaluateProposals(const StageContext& context) {
   for (const StageKey& key : {proposals_key, truth_key}) HS_RETURN_IF_ERROR(RequireComplete(store, key));
   HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, proposals_key));
   HS_ASSIGN_OR_RETURN(std::set<std::string> measured, SplitFrames(context, dataset, items));
-  ProposalEvaluation e;
-  e.split = context.experiment->eval().split();
-  std::vector<double> region, iou_of_region, best_iou;
-  int good_region = 0, good_region_box = 0;
+  std::vector<ObjectProposalOutcome> outcomes;
+  std::vector<holiscene::FrameTruth> truths;  // the outcomes point into these
+  truths.reserve(items.size());
+  int frames = 0;
   double proposals = 0;
+  std::vector<std::tuple<int, int, std::string>> worst;  // missed, objects, frame
   for (const std::string& item : items) {
     if (!measured.count(item)) continue;
     holiscene::Frame frame;
     HS_RETURN_IF_ERROR(store.Get(dataset.ItemKey(item), &frame));
     holiscene::FrameProposals fp;
     HS_RETURN_IF_ERROR(store.Get(proposals_key.ItemKey(item), &fp));
-    holiscene::FrameTruth ft;
-    HS_RETURN_IF_ERROR(store.Get(truth_key.ItemKey(item), &ft));
-    HS_ASSIGN_OR_RETURN(cv::Mat labels, LabelsOf(frame));
-    if (labels.empty()) continue;
-    HS_ASSIGN_OR_RETURN(cv::Mat instances, InstancesOf(frame));
-    ++e.frames;
+    truths.emplace_back();
+    HS_RETURN_IF_ERROR(store.Get(truth_key.ItemKey(item), &truths.back()));
+    if (frame.labels_png().empty()) continue;
+    HS_ASSIGN_OR_RETURN(std::vector<ObjectProposalOutcome> frame_outcomes,
+                        MeasureFrameProposals(frame, fp, truths.back(), proposals_key.ItemKey(item)));
+    ++frames;
     proposals += fp.proposals_size();
-    const int w = fp.width(), h = fp.height();
-    const int factor = w > 0 ? labels.cols / w : 0;
-    if (factor < 1 || labels.rows / factor != h)
-      return Status::Corruption(fmt::format("{}: proposal grid {}x{} does not fit the {}x{} labels",
-                                            proposals_key.ItemKey(item), w, h, labels.cols, labels.rows));
-    std::vector<RunLengthMask> masks;
-    for (const holiscene::Proposal& p : fp.proposals())
-      masks.push_back(ProposalMask(fp, p));
-    std::vector<uint8_t> m(static_cast<size_t>(w) * h);
-    for (const holiscene::GroundTruthObject* o : EvaluatedObjects(ft)) {
-      if (o->label() == 0) continue;  // a given box without a mask
-      // The object's mask on the proposal grid: the centre pixel of each block.
-      for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-          const int fx = x * factor + factor / 2, fy = y * factor + factor / 2;
-          m[static_cast<size_t>(y) * w + x] =
-              labels.at<uint16_t>(fy, fx) == o->label() &&
-              (instances.empty() || instances.at<uint16_t>(fy, fx) == o->instance());
-        }
-      const RunLengthMask truth_mask = EncodeMask(m.data(), w, h);
-      const Cuboid truth = CuboidFromProto(o->cuboid());
-      double best_r = 0, r_iou = 0, best_i = 0;
-      for (int i = 0; i < fp.proposals_size(); ++i) {
-        const double r = MaskIoU(truth_mask, masks[i]);
-        const double iou = fp.proposals(i).has_cuboid()
-                               ? IoU3d(CuboidFromProto(fp.proposals(i).cuboid()), truth) : 0;
-        if (r > best_r) best_r = r, r_iou = iou;
-        best_i = std::max(best_i, iou);
-      }
-      region.push_back(best_r);
-      iou_of_region.push_back(r_iou);
-      best_iou.push_back(best_i);
-      if (best_r > 0.7) {
-        ++good_region;
-        if (r_iou > 0.5) ++good_region_box;
-      }
+    int missed = 0;
+    for (const ObjectProposalOutcome& o : frame_outcomes) missed += o.best_iou <= 0.5;
+    if (missed > 0) worst.push_back({missed, static_cast<int>(frame_outcomes.size()), item});
+    outcomes.insert(outcomes.end(), frame_outcomes.begin(), frame_outcomes.end());
+  }
+  ProposalEvaluation e = SummarizeProposalOutcomes(outcomes);
+  std::stable_sort(worst.begin(), worst.end(), [](const auto& a, const auto& b) {
+    return std::get<0>(a) > std::get<0>(b);
+  });
+  for (size_t i = 0; i < worst.size() && i < 6; ++i)
+    e.worst.push_back(fmt::format("{}: {} of {} objects without a cuboid of 3D IoU > 0.5",
+                                  std::get<2>(worst[i]), std::get<0>(worst[i]), std::get<1>(worst[i])));
+  e.split = context.experiment->eval().split();
+  e.frames = frames;
+  e.proposals_per_frame = frames ? proposals / frames : 0;
+  return e;
+}
+
+ProposalEvaluation SummarizeProposalOutcomes(const std::vector<ObjectProposalOutcome>& outcomes) {
+  ProposalEvaluation e;
+  std::vector<double> region, iou_of_region, best_iou;
+  int good_region = 0, good_region_box = 0;
+  auto add = [](ProposalBreakdown& b, const ObjectProposalOutcome& r) {
+    ++b.objects;
+    b.region_50 += r.best_region_iou > 0.5;
+    b.cuboid_50 += r.best_iou > 0.5;
+    b.fit_failures += r.best_region_iou > 0.7 && r.iou_of_best_region <= 0.5;
+  };
+  for (const ObjectProposalOutcome& r : outcomes) {
+    region.push_back(r.best_region_iou);
+    iou_of_region.push_back(r.iou_of_best_region);
+    best_iou.push_back(r.best_iou);
+    if (r.best_region_iou > 0.7) {
+      ++good_region;
+      if (r.iou_of_best_region > 0.5) ++good_region_box;
     }
+    add(e.by_class[r.object->class_name()], r);
+    add(e.by_size[ObjectSizeBin(r.image_fraction)], r);
   }
   e.objects = static_cast<int>(region.size());
-  e.proposals_per_frame = e.frames ? proposals / e.frames : 0;
   e.best_region_iou = Summarize(region);
   e.cuboid_iou_of_best_region = Summarize(iou_of_region);
   e.best_cuboid_iou = Summarize(best_iou);
@@ -525,7 +586,18 @@ std::string ToJson(const ProposalEvaluation& e) {
                               {"region_recall_50", e.region_recall_50},
                               {"region_recall_70", e.region_recall_70},
                               {"cuboid_recall_50", e.cuboid_recall_50},
-                              {"cuboid_given_region_70", e.cuboid_given_region_70}};
+                              {"cuboid_given_region_70", e.cuboid_given_region_70},
+                              {"worst", e.worst}};
+  for (const auto* part : {&e.by_class, &e.by_size}) {
+    nlohmann::ordered_json rows = nlohmann::ordered_json::array();
+    for (const auto& [name, b] : *part)
+      rows.push_back({{"name", name},
+                      {"objects", b.objects},
+                      {"region_recall_50", b.objects ? static_cast<double>(b.region_50) / b.objects : 0},
+                      {"cuboid_recall_50", b.objects ? static_cast<double>(b.cuboid_50) / b.objects : 0},
+                      {"fit_failures", b.fit_failures}});
+    j[part == &e.by_class ? "by_class" : "by_size"] = rows;
+  }
   return j.dump(2);
 }
 

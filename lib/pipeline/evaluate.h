@@ -12,10 +12,14 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/core.hpp>
+
 #include "lib/eval/boundary_benchmark.h"
 #include "lib/eval/stats.h"
 #include "lib/geometry/cuboid.h"
 #include "lib/pipeline/stage_context.h"
+#include "schemas/dataset.pb.h"
+#include "schemas/proposals.pb.h"
 
 namespace hs {
 
@@ -89,6 +93,14 @@ StatusOr<RecallEvaluation> EvaluateRecall(const StageContext& context);
 // objects (those of RecallEvaluation) that come from labelled masks: per object, the best
 // region IoU of a proposal's segment with the object's mask on the proposal grid (CPMC's
 // measure), the 3D IoU of that proposal's cuboid, and the best 3D IoU of any proposal.
+// One slice of the objects (a class, or a size bin).
+struct ProposalBreakdown {
+  int objects = 0;
+  int region_50 = 0;     // with a segment of region IoU > 0.5
+  int cuboid_50 = 0;     // with a proposal cuboid of 3D IoU > 0.5
+  int fit_failures = 0;  // with a segment of region IoU > 0.7 whose cuboid has 3D IoU <= 0.5
+};
+
 struct ProposalEvaluation {
   std::string split;
   int frames = 0;
@@ -103,8 +115,34 @@ struct ProposalEvaluation {
   // Of the objects with a segment of region IoU > 0.7, the fraction whose cuboid has 3D
   // IoU > 0.5 (how often a good segment gives a good box).
   double cuboid_given_region_70 = 0;
+  // By class name, and by the object's visible area as a fraction of the image (ObjectSizeBin).
+  std::map<std::string, ProposalBreakdown> by_class, by_size;
+  // The frames with the most objects that no cuboid recalls (at most 6), "id: 4 of 6 ...".
+  std::vector<std::string> worst;
 };
 StatusOr<ProposalEvaluation> EvaluateProposals(const StageContext& context);
+
+// One evaluated object against one frame's proposals.
+struct ObjectProposalOutcome {
+  const holiscene::GroundTruthObject* object = nullptr;  // borrowed from the frame's truth
+  double image_fraction = 0;      // its mask's share of the proposal grid
+  double best_region_iou = 0;     // best region IoU of a proposal with its mask
+  double iou_of_best_region = 0;  // 3D IoU of that proposal's cuboid
+  double best_iou = 0;            // best 3D IoU of any proposal's cuboid
+};
+// Every evaluated object of a frame with a mask (EvaluatedObjects) measured against `fp`;
+// `where` names the proposals in errors. Empty for a frame without labels.
+StatusOr<std::vector<ObjectProposalOutcome>> MeasureFrameProposals(
+    const holiscene::Frame& frame, const holiscene::FrameProposals& fp,
+    const holiscene::FrameTruth& truth, const std::string& where);
+// The figures of ProposalEvaluation over `outcomes` (split, frames and proposals_per_frame are
+// left for the caller).
+ProposalEvaluation SummarizeProposalOutcomes(const std::vector<ObjectProposalOutcome>& outcomes);
+// An object's mask on a width x height grid (the centre pixel of each block of the labels).
+cv::Mat ObjectMaskOnGrid(const cv::Mat& labels, const cv::Mat& instances,
+                         const holiscene::GroundTruthObject& object, int width, int height);
+// "< 0.5%", "0.5-2%", "2-8%" or ">= 8%" of the image.
+std::string ObjectSizeBin(double image_fraction);
 std::string ToJson(const ProposalEvaluation& e);
 std::string ToJson(const RecallEvaluation& e);
 // The two curves and the paper's published points (recall 0.43 at K = 8 and 0.75 at K = 50 with

@@ -56,7 +56,16 @@ StatusOr<std::vector<StageStatus>> ExperimentStatus(const StageContext& context)
     add("boundary-model", "hs-extract boundaries", BoundaryModelStageKey(context));
     add("boundaries", "hs-extract boundaries", BoundariesStageKey(context));
   }
-  if (x.has_proposals()) add("proposals", "hs-extract proposals", ProposalsStageKey(context));
+  if (x.has_proposals()) {
+    // The pre-ranker's stages when this experiment learns it (not when it takes another's).
+    if (x.proposals().prerank_frames() > 0 && x.proposals().prerank_model_from().empty()) {
+      add("prerank-samples", "hs-extract proposals", PrerankSamplesStageKey(context));
+      auto model = PrerankModelStageKey(context);
+      if (!model.ok()) add("prerank-model", "hs-extract proposals", model.status());
+      else add("prerank-model", "hs-extract proposals", **model);
+    }
+    add("proposals", "hs-extract proposals", ProposalsStageKey(context));
+  }
   if (x.has_ranker()) add("ranker", "hs-train-ranker", RankerStageKey(context));
   if (x.has_candidates()) add("candidates", "hs-extract candidates", CandidatesStageKey(context));
   if (x.has_superpixels())

@@ -7,8 +7,11 @@
 #include <cmath>
 #include <filesystem>
 #include <mutex>
+#include <optional>
+#include <span>
 #include <sstream>
 
+#include <Eigen/Dense>
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
@@ -37,13 +40,54 @@ namespace {
 using Clock = SteadyClock;
 
 // The stages' definitions, the one source of their keys.
+StatusOr<StageDefinition> PrerankSamplesDefinition(const StageContext& context) {
+  HS_ASSIGN_OR_RETURN(StageKey dataset,
+                      DatasetStageKey(*context.experiment, context.experiment_dir));
+  HS_ASSIGN_OR_RETURN(StageKey layout, LayoutStageKey(context));
+  HS_ASSIGN_OR_RETURN(StageKey boundaries, BoundariesStageKey(context));
+  HS_ASSIGN_OR_RETURN(StageKey truth, GtCuboidsStageKey(context));
+  return StageDefinition{"prerank-samples", kProposalsCodeVersion,
+                         &context.experiment->proposals(), {dataset, layout, boundaries, truth}};
+}
+StatusOr<StageDefinition> PrerankModelDefinition(const StageContext& context);
+
+// The pre-ranker model stage this experiment's proposals read; nullopt when there is none.
+StatusOr<std::optional<StageKey>> PrerankModelKey(const StageContext& context) {
+  const holiscene::ProposalsConfig& config = context.experiment->proposals();
+  if (!config.prerank_model_from().empty()) {
+    HS_ASSIGN_OR_RETURN(std::unique_ptr<OtherExperiment> other,
+                        LoadOtherExperiment(context, "proposals.prerank_model_from",
+                                            config.prerank_model_from()));
+    if (!other->experiment.proposals().prerank_model_from().empty() ||
+        other->experiment.proposals().prerank_frames() == 0)
+      return Status::InvalidArgument(fmt::format(
+          "proposals.prerank_model_from: {} does not learn a pre-ranker itself (prerank_frames "
+          "0 or its own prerank_model_from); name the one that does",
+          config.prerank_model_from()));
+    HS_ASSIGN_OR_RETURN(StageDefinition def, PrerankModelDefinition(other->context));
+    return std::optional<StageKey>(KeyOf(def));
+  }
+  if (config.prerank_frames() == 0) return std::optional<StageKey>();
+  HS_ASSIGN_OR_RETURN(StageDefinition def, PrerankModelDefinition(context));
+  return std::optional<StageKey>(KeyOf(def));
+}
+
+StatusOr<StageDefinition> PrerankModelDefinition(const StageContext& context) {
+  HS_ASSIGN_OR_RETURN(StageDefinition samples, PrerankSamplesDefinition(context));
+  return StageDefinition{"prerank-model", kProposalsCodeVersion, &context.experiment->proposals(),
+                         {KeyOf(samples)}};
+}
+
 StatusOr<StageDefinition> ProposalsDefinition(const StageContext& context) {
   HS_ASSIGN_OR_RETURN(StageKey dataset,
                       DatasetStageKey(*context.experiment, context.experiment_dir));
   HS_ASSIGN_OR_RETURN(StageKey layout, LayoutStageKey(context));
   HS_ASSIGN_OR_RETURN(StageKey boundaries, BoundariesStageKey(context));
-  return StageDefinition{"proposals", kProposalsCodeVersion, &context.experiment->proposals(),
-                         {dataset, layout, boundaries}};
+  HS_ASSIGN_OR_RETURN(std::optional<StageKey> prerank, PrerankModelKey(context));
+  StageDefinition def{"proposals", kProposalsCodeVersion, &context.experiment->proposals(),
+                      {dataset, layout, boundaries}};
+  if (prerank) def.inputs.push_back(*prerank);
+  return def;
 }
 StatusOr<StageDefinition> RankerDefinition(const StageContext& context);
 
@@ -123,6 +167,11 @@ StatusOr<CpmcOptions> CpmcOptionsFrom(const holiscene::ProposalsConfig& c) {
         c.num_uniform_lambdas() == 1 ? 0.0 : static_cast<double>(i) / (c.num_uniform_lambdas() - 1);
     o.uniform_lambdas[i] =
         c.uniform_lambda_min() * std::pow(c.uniform_lambda_max() / c.uniform_lambda_min(), t);
+  }
+  if (c.subframe_grid() > 0) {
+    o.subframe_scales.assign(c.subframe_scales().begin(), c.subframe_scales().end());
+    if (o.subframe_scales.empty()) o.subframe_scales = {0.25, 0.45};
+    o.subframe_grid = c.subframe_grid();
   }
   o.min_area = c.min_area();
   o.max_area_fraction = c.max_area_fraction();
@@ -214,6 +263,133 @@ StatusOr<FrameScene> PrepareScene(const holiscene::Frame& frame,
   return s;
 }
 
+// The box of the segment `mask` (CV_8UC1 on the grid, inside `bounds`), fitted as the ground
+// truth is (lib/geometry/cuboid_fit.h) and completed down to the floor and back to the walls.
+StatusOr<SegmentBox> FitBoxOnGrid(FrameScene& scene, const holiscene::RoomLayout& layout,
+                                  const cv::Mat& mask, const cv::Rect& bounds,
+                                  const holiscene::ProposalsConfig& config) {
+  CuboidFitOptions fit;
+  fit.quantile = config.quantile();
+  HS_RETURN_IF_ERROR(fit.Check().WithContext("proposals"));
+  const int w = mask.cols;
+  const uint8_t* m = mask.ptr<uint8_t>();
+  std::vector<int> with_points;
+  for (int y = bounds.y; y < bounds.y + bounds.height; ++y)
+    for (int x = bounds.x; x < bounds.x + bounds.width; ++x)
+      if (m[y * w + x] && std::isfinite(scene.segment.points.at<cv::Vec3f>(y, x)[0]))
+        with_points.push_back(y * w + x);
+  SegmentBox box;
+  box.num_points = static_cast<int64_t>(with_points.size());
+  const size_t stride = std::max<size_t>(
+      1, (with_points.size() + config.max_fit_points() - 1) / config.max_fit_points());
+  std::vector<Eigen::Vector3d> points, normals;
+  for (size_t i = 0; i < with_points.size(); i += stride) {
+    const cv::Vec3f p = scene.segment.points.at<cv::Vec3f>(with_points[i] / w, with_points[i] % w);
+    const cv::Vec3f n = scene.segment.normals.at<cv::Vec3f>(with_points[i] / w, with_points[i] % w);
+    points.emplace_back(p[0], p[1], p[2]);
+    normals.emplace_back(n[0], n[1], n[2]);
+  }
+  if (static_cast<int>(points.size()) < fit.min_points) return box;
+  auto fitted = FitCuboid(points, normals, fit);
+  if (!fitted.ok()) return box;
+  box.has_cuboid = true;
+  box.cuboid = fitted->cuboid;
+  box.inside_fraction = fitted->inside_fraction;
+  const Eigen::Matrix3d camera_from_room = ToMatrix(layout.room_from_camera()).transpose();
+  if (layout.floor_found() && config.floor_snap_m() > 0) {
+    ScenePoints& scene_points = scene.scene;
+    for (size_t i = 0; i < scene_points.points.size(); ++i)
+      scene_points.object[i] = m[scene.scene_pixel[i]] ? 0 : -1;
+    ExtendToFloor(layout.floor_height(), config.floor_snap_m(), config.max_free_fraction(),
+                  camera_from_room, scene.camera, scene.measured, scene_points, 0, &box.cuboid);
+  }
+  if (config.wall_snap_m() > 0)
+    ExtendToWalls(layout, config.wall_snap_m(), config.max_free_fraction(), camera_from_room,
+                  scene.camera, scene.measured, &box.cuboid);
+  return box;
+}
+
+// What the pre-ranker's features need of each node (superpixel), summed over its pixels.
+struct NodeSums {
+  double area = 0, points = 0, depth = 0, boundary = 0;
+  double x = 0, y = 0, z = 0, xx = 0, yy = 0, zz = 0;
+  double z_min = std::numeric_limits<double>::max(), z_max = std::numeric_limits<double>::lowest();
+  int x0 = std::numeric_limits<int>::max(), y0 = std::numeric_limits<int>::max(), x1 = -1, y1 = -1;
+  bool on_border = false;
+};
+
+std::vector<NodeSums> SumNodes(const FrameScene& scene, const std::vector<std::vector<int>>& pixels_of) {
+  const int w = scene.rgb.cols, h = scene.rgb.rows;
+  std::vector<NodeSums> sums(pixels_of.size());
+  for (size_t v = 0; v < pixels_of.size(); ++v) {
+    NodeSums& n = sums[v];
+    for (int p : pixels_of[v]) {
+      const int x = p % w, y = p / w;
+      n.area += 1;
+      n.boundary += scene.segment.boundary.at<float>(y, x);
+      n.depth += scene.filled.at<float>(y, x);
+      n.x0 = std::min(n.x0, x), n.y0 = std::min(n.y0, y);
+      n.x1 = std::max(n.x1, x + 1), n.y1 = std::max(n.y1, y + 1);
+      n.on_border = n.on_border || x == 0 || y == 0 || x == w - 1 || y == h - 1;
+      const cv::Vec3f q = scene.segment.points.at<cv::Vec3f>(y, x);
+      if (!std::isfinite(q[0])) continue;
+      n.points += 1;
+      n.x += q[0], n.y += q[1], n.z += q[2];
+      n.xx += q[0] * q[0], n.yy += q[1] * q[1], n.zz += q[2] * q[2];
+      n.z_min = std::min<double>(n.z_min, q[2]);
+      n.z_max = std::max<double>(n.z_max, q[2]);
+    }
+  }
+  return sums;
+}
+
+// The pre-ranker's features of one segment (PrerankFeatureNames' order).
+std::vector<float> PrerankFeaturesOf(const CpmcSegment& c, const std::vector<NodeSums>& nodes,
+                                     const CpmcOptions& options, const FrameScene& scene,
+                                     const holiscene::RoomLayout& layout) {
+  const int w = scene.rgb.cols, h = scene.rgb.rows;
+  NodeSums t;
+  int border_nodes = 0;
+  for (int v : c.nodes) {
+    const NodeSums& n = nodes[v];
+    t.area += n.area, t.points += n.points, t.depth += n.depth, t.boundary += n.boundary;
+    t.x += n.x, t.y += n.y, t.z += n.z, t.xx += n.xx, t.yy += n.yy, t.zz += n.zz;
+    if (n.points > 0) t.z_min = std::min(t.z_min, n.z_min), t.z_max = std::max(t.z_max, n.z_max);
+    t.x0 = std::min(t.x0, n.x0), t.y0 = std::min(t.y0, n.y0);
+    t.x1 = std::max(t.x1, n.x1), t.y1 = std::max(t.y1, n.y1);
+    border_nodes += n.on_border;
+  }
+  const double area = std::max(1.0, t.area);
+  const double bw = std::max(1, t.x1 - t.x0), bh = std::max(1, t.y1 - t.y0);
+  double spread_h = 0, spread_v = 0, height = 0, bottom = 0;
+  if (t.points > 0) {
+    const double mx = t.x / t.points, my = t.y / t.points, mz = t.z / t.points;
+    spread_h = std::sqrt(std::max(0.0, t.xx / t.points - mx * mx + t.yy / t.points - my * my));
+    spread_v = std::sqrt(std::max(0.0, t.zz / t.points - mz * mz));
+    height = t.z_max - t.z_min;
+    if (layout.floor_found()) bottom = t.z_min - layout.floor_height();
+  }
+  const double scale = c.subframe >= 0 ? options.subframe_scales[c.subframe] : 0.0;
+  return {static_cast<float>(std::log(area)),
+          static_cast<float>(area / (static_cast<double>(w) * h)),
+          static_cast<float>(c.cut / std::sqrt(area)),
+          static_cast<float>(c.lambda),
+          static_cast<float>(c.energy / area),
+          static_cast<float>(scale),
+          static_cast<float>(c.subframe < 0 && c.border == CpmcBorder::kNoBottom),
+          static_cast<float>(bw / w),
+          static_cast<float>(bh / h),
+          static_cast<float>(area / (bw * bh)),
+          static_cast<float>(t.points / area),
+          static_cast<float>(spread_h),
+          static_cast<float>(spread_v),
+          static_cast<float>(height),
+          static_cast<float>(bottom),
+          static_cast<float>(t.depth / area),
+          static_cast<float>(c.nodes.empty() ? 0.0 : static_cast<double>(border_nodes) / c.nodes.size()),
+          static_cast<float>(t.boundary / area)};
+}
+
 struct Segment {
   cv::Mat mask;  // CV_8UC1
   RunLengthMask rle;
@@ -223,6 +399,107 @@ struct Segment {
 };
 
 }  // namespace
+
+struct ProposalGrid::Impl {
+  FrameScene scene;
+  holiscene::RoomLayout layout;
+};
+
+StatusOr<ProposalGrid> ProposalGrid::Prepare(const holiscene::Frame& frame,
+                                             const holiscene::RoomLayout& layout,
+                                             const holiscene::BoundaryMaps& maps) {
+  HS_ASSIGN_OR_RETURN(DecodedBoundaryMaps decoded, DecodeBoundaryMaps(maps, frame.id()));
+  ProposalGrid grid;
+  grid.impl_ = std::make_shared<Impl>();
+  HS_ASSIGN_OR_RETURN(grid.impl_->scene, PrepareScene(frame, layout, decoded.rgbd));
+  grid.impl_->layout = layout;
+  return grid;
+}
+
+int ProposalGrid::width() const { return impl_->scene.rgb.cols; }
+int ProposalGrid::height() const { return impl_->scene.rgb.rows; }
+
+StatusOr<SegmentBox> ProposalGrid::FitBox(const cv::Mat& mask,
+                                          const holiscene::ProposalsConfig& config) {
+  if (mask.type() != CV_8UC1 || mask.cols != width() || mask.rows != height())
+    return Status::InvalidArgument(fmt::format("mask: not a {}x{} CV_8UC1 image", width(), height()));
+  return FitBoxOnGrid(impl_->scene, impl_->layout, mask, cv::boundingRect(mask), config);
+}
+
+const std::vector<std::string>& PrerankFeatureNames() {
+  static const std::vector<std::string> names = {
+      "log_area",        "area_fraction",   "cut_per_sqrt_area", "lambda",
+      "energy_per_area", "subframe_scale",  "no_bottom",         "box_width",
+      "box_height",      "box_fill",        "depth_fraction",    "horizontal_spread_m",
+      "vertical_spread_m", "height_m",      "bottom_above_floor_m", "mean_depth_m",
+      "border_nodes",    "mean_boundary"};
+  return names;
+}
+
+double PrerankScore(const holiscene::PrerankModel& model, std::span<const float> features) {
+  const int f = model.mean_size();
+  double score = model.bias();
+  for (int i = 0; i < f; ++i) {
+    const double z = (features[i] - model.mean(i)) / model.scale(i);
+    score += model.weights(i) * z + model.weights(f + i) * z * z;
+  }
+  return score;
+}
+
+StatusOr<holiscene::PrerankModel> FitPrerankModel(std::span<const float> features,
+                                                  std::span<const float> targets, int frames,
+                                                  double l2) {
+  const int f = static_cast<int>(PrerankFeatureNames().size());
+  const size_t n = targets.size();
+  if (n < 10 || features.size() != n * f)
+    return Status::FailedPrecondition(fmt::format(
+        "prerank-model: {} segments with {} feature values; need at least 10 rows of {}", n,
+        features.size(), f));
+  holiscene::PrerankModel model;
+  for (const std::string& name : PrerankFeatureNames()) model.add_feature_names(name);
+  std::vector<double> mean(f, 0), scale(f, 0);
+  for (size_t r = 0; r < n; ++r)
+    for (int i = 0; i < f; ++i) mean[i] += features[r * f + i];
+  for (int i = 0; i < f; ++i) mean[i] /= n;
+  for (size_t r = 0; r < n; ++r)
+    for (int i = 0; i < f; ++i) scale[i] += (features[r * f + i] - mean[i]) * (features[r * f + i] - mean[i]);
+  for (int i = 0; i < f; ++i) {
+    scale[i] = std::sqrt(scale[i] / n);
+    if (!(scale[i] > 1e-9)) scale[i] = 1;  // a constant feature: weight ~0 under the ridge
+    model.add_mean(mean[i]);
+    model.add_scale(scale[i]);
+  }
+  // Ridge on [z, z^2] with centred targets and columns.
+  const int d = 2 * f;
+  Eigen::MatrixXd x(static_cast<Eigen::Index>(n), d);
+  Eigen::VectorXd y(static_cast<Eigen::Index>(n));
+  for (size_t r = 0; r < n; ++r) {
+    for (int i = 0; i < f; ++i) {
+      const double z = (features[r * f + i] - mean[i]) / scale[i];
+      x(r, i) = z;
+      x(r, f + i) = z * z;
+    }
+    y(r) = targets[r];
+  }
+  const Eigen::RowVectorXd column_mean = x.colwise().mean();
+  const double y_mean = y.mean();
+  Eigen::MatrixXd xc = x.rowwise() - column_mean;
+  Eigen::MatrixXd gram = xc.transpose() * xc;
+  gram.diagonal().array() += l2;
+  const Eigen::VectorXd weights = gram.ldlt().solve(xc.transpose() * (y.array() - y_mean).matrix());
+  if (!weights.allFinite())
+    return Status::FailedPrecondition("prerank-model: the ridge regression has no finite solution");
+  for (int i = 0; i < d; ++i) model.add_weights(weights(i));
+  model.set_bias(y_mean - column_mean.dot(weights));
+  const Eigen::VectorXd predicted = (x * weights).array() + model.bias();
+  const double pm = predicted.mean();
+  const double cov = ((predicted.array() - pm) * (y.array() - y_mean)).sum();
+  const double vp = (predicted.array() - pm).square().sum(), vy = (y.array() - y_mean).square().sum();
+  model.set_correlation(vp > 0 && vy > 0 ? cov / std::sqrt(vp * vy) : 0);
+  model.set_train_frames(frames);
+  model.set_train_rows(static_cast<int>(n));
+  return model;
+}
 
 RunLengthMask ProposalMask(const holiscene::FrameProposals& proposals,
                            const holiscene::Proposal& proposal) {
@@ -248,7 +525,7 @@ std::vector<const holiscene::GroundTruthObject*> EvaluatedObjects(const holiscen
 StatusOr<holiscene::FrameProposals> ComputeFrameProposals(
     const holiscene::Frame& frame, const holiscene::RoomLayout& layout,
     const holiscene::BoundaryMaps& maps, const holiscene::ExperimentConfig& experiment,
-    ProposalTimings* timings) {
+    ProposalTimings* timings, const ProposalOptions& options) {
   const holiscene::ProposalsConfig& config = experiment.proposals();
   ProposalTimings local;
   ProposalTimings& t = timings ? *timings : local;
@@ -316,12 +593,53 @@ StatusOr<holiscene::FrameProposals> ComputeFrameProposals(
     if (duplicate) continue;
     Segment s;
     s.cpmc = &c;
-    s.problem = c.seed * 16 + static_cast<int>(c.border) * 2 + (c.uniform ? 1 : 0);
+    s.problem = c.subframe >= 0 ? -(c.seed * 64 + c.subframe + 1)
+                                : c.seed * 16 + static_cast<int>(c.border) * 2 + (c.uniform ? 1 : 0);
     by_area.emplace(c.area, static_cast<int>(segments.size()));
     segments.push_back(std::move(s));
   }
   std::vector<int> chosen;
-  if (config.max_proposals() > 0 && static_cast<int>(segments.size()) > config.max_proposals()) {
+  const bool capped = !options.keep_all && config.max_proposals() > 0 &&
+                      static_cast<int>(segments.size()) > config.max_proposals();
+  std::vector<std::vector<float>> cheap;
+  std::vector<double> prerank;
+  if (options.prerank || options.cheap_features) {
+    const std::vector<NodeSums> node_sums = SumNodes(scene, pixels_of);
+    for (const Segment& seg : segments) {
+      cheap.push_back(PrerankFeaturesOf(*seg.cpmc, node_sums, cpmc_options, scene, layout));
+      if (options.prerank) prerank.push_back(PrerankScore(*options.prerank, cheap.back()));
+    }
+  }
+  if (capped && options.prerank) {
+    // The cap's segments: the highest pre-ranker scores (ties by problem order), each deferred
+    // when it overlaps one already taken by more than prerank_overlap (region IoU); the deferred
+    // fill what is left of the cap, best first.
+    std::vector<int> order;
+    for (size_t i = 0; i < segments.size(); ++i) order.push_back(static_cast<int>(i));
+    std::stable_sort(order.begin(), order.end(),
+                     [&](int a, int b) { return prerank[a] > prerank[b]; });
+    const double t_div = config.prerank_overlap();
+    std::vector<int> deferred;
+    std::multimap<int64_t, int> taken;  // by area
+    for (int i : order) {
+      if (static_cast<int>(chosen.size()) >= config.max_proposals()) break;
+      const CpmcSegment& c = *segments[i].cpmc;
+      bool close = false;
+      if (t_div < 1)
+        for (auto it = taken.lower_bound(static_cast<int64_t>(std::floor(t_div * c.area)));
+             it != taken.end() && it->first <= c.area / t_div && !close; ++it)
+          close = node_iou(*segments[it->second].cpmc, c) > t_div;
+      if (close) {
+        deferred.push_back(i);
+        continue;
+      }
+      chosen.push_back(i);
+      taken.emplace(c.area, i);
+    }
+    for (size_t k = 0; k < deferred.size() && static_cast<int>(chosen.size()) < config.max_proposals(); ++k)
+      chosen.push_back(deferred[k]);
+    std::sort(chosen.begin(), chosen.end());
+  } else if (capped) {
     std::vector<std::vector<int>> by_problem;
     std::vector<int> problem_ids;
     for (size_t i = 0; i < segments.size(); ++i) {
@@ -348,16 +666,11 @@ StatusOr<holiscene::FrameProposals> ComputeFrameProposals(
   }
   t.select_ms += MsSince(t0);
 
-  CuboidFitOptions fit;
-  fit.quantile = config.quantile();
-  HS_RETURN_IF_ERROR(fit.Check().WithContext("proposals"));
-  const Eigen::Matrix3d camera_from_room = ToMatrix(layout.room_from_camera()).transpose();
   holiscene::FrameProposals out;
   out.set_frame_id(frame.id());
   out.set_width(w);
   out.set_height(h);
   out.set_num_superpixels(num_superpixels);
-  ScenePoints& scene_points = scene.scene;
   for (int index : chosen) {
     Segment& s = segments[index];
     t0 = Clock::now();
@@ -372,40 +685,9 @@ StatusOr<holiscene::FrameProposals> ComputeFrameProposals(
         s.x1 = std::max(s.x1, x + 1), s.y1 = std::max(s.y1, y + 1);
       }
     s.rle = EncodeMask(m, w, h);
-    std::vector<int> with_points;
-    for (int y = s.y0; y < s.y1; ++y)
-      for (int x = s.x0; x < s.x1; ++x)
-        if (m[y * w + x] && std::isfinite(scene.segment.points.at<cv::Vec3f>(y, x)[0]))
-          with_points.push_back(y * w + x);
-    SegmentBox box;
-    box.num_points = static_cast<int64_t>(with_points.size());
-    const size_t stride = std::max<size_t>(
-        1, (with_points.size() + config.max_fit_points() - 1) / config.max_fit_points());
-    std::vector<Eigen::Vector3d> points, normals;
-    for (size_t i = 0; i < with_points.size(); i += stride) {
-      const cv::Vec3f p = scene.segment.points.at<cv::Vec3f>(with_points[i] / w, with_points[i] % w);
-      const cv::Vec3f n = scene.segment.normals.at<cv::Vec3f>(with_points[i] / w, with_points[i] % w);
-      points.emplace_back(p[0], p[1], p[2]);
-      normals.emplace_back(n[0], n[1], n[2]);
-    }
-    if (static_cast<int>(points.size()) >= fit.min_points) {
-      auto fitted = FitCuboid(points, normals, fit);
-      if (fitted.ok()) {
-        box.has_cuboid = true;
-        box.cuboid = fitted->cuboid;
-        box.inside_fraction = fitted->inside_fraction;
-        if (layout.floor_found() && config.floor_snap_m() > 0) {
-          for (size_t i = 0; i < scene_points.points.size(); ++i)
-            scene_points.object[i] = m[scene.scene_pixel[i]] ? 0 : -1;
-          ExtendToFloor(layout.floor_height(), config.floor_snap_m(), config.max_free_fraction(),
-                        camera_from_room, scene.camera, scene.measured, scene_points, 0,
-                        &box.cuboid);
-        }
-        if (config.wall_snap_m() > 0)
-          ExtendToWalls(layout, config.wall_snap_m(), config.max_free_fraction(),
-                        camera_from_room, scene.camera, scene.measured, &box.cuboid);
-      }
-    }
+    HS_ASSIGN_OR_RETURN(const SegmentBox box,
+                        FitBoxOnGrid(scene, layout, s.mask, cv::Rect(s.x0, s.y0, s.x1 - s.x0,
+                                                                     s.y1 - s.y0), config));
     t.fitting_ms += MsSince(t0);
 
     t0 = Clock::now();
@@ -418,10 +700,14 @@ StatusOr<holiscene::FrameProposals> ComputeFrameProposals(
     if (box.has_cuboid) CuboidToProto(box.cuboid, p->mutable_cuboid());
     for (float f : features) p->add_features(f);
     p->set_seed(s.cpmc->seed);
-    p->set_border(CpmcBorderName(s.cpmc->border));
+    p->set_border(s.cpmc->subframe >= 0
+                      ? fmt::format("subframe {:g}", cpmc_options.subframe_scales[s.cpmc->subframe])
+                      : std::string(CpmcBorderName(s.cpmc->border)));
     p->set_lambda(s.cpmc->lambda);
     p->set_uniform(s.cpmc->uniform);
     p->set_area(static_cast<int32_t>(s.cpmc->area));
+    if (options.prerank) p->set_prerank_score(static_cast<float>(prerank[index]));
+    if (options.cheap_features) options.cheap_features->push_back(cheap[index]);
     s.mask.release();
     t.features_ms += MsSince(t0);
   }
@@ -442,6 +728,142 @@ StatusOr<StageKey> CandidatesStageKey(const StageContext& context) {
   return KeyOf(def);
 }
 
+namespace {
+
+// Every proposal's best 3D IoU with a truth of its frame (0 without a cuboid).
+std::vector<double> BestIoUs(const holiscene::FrameProposals& fp, const holiscene::FrameTruth& truth) {
+  std::vector<Cuboid> gt;
+  for (const auto* o : EvaluatedObjects(truth)) gt.push_back(CuboidFromProto(o->cuboid()));
+  std::vector<double> best;
+  for (const holiscene::Proposal& p : fp.proposals()) {
+    double b = 0;
+    if (p.has_cuboid())
+      for (const Cuboid& g : gt) b = std::max(b, IoU3d(CuboidFromProto(p.cuboid()), g));
+    best.push_back(b);
+  }
+  return best;
+}
+
+// The pre-ranker this experiment's proposals use, learned first when it is this experiment's
+// (its samples on an even subset of the training frames, then the model); nullopt without one.
+StatusOr<std::optional<holiscene::PrerankModel>> EnsurePrerankModel(const StageContext& context) {
+  const holiscene::ProposalsConfig& config = context.experiment->proposals();
+  HS_ASSIGN_OR_RETURN(std::optional<StageKey> key, PrerankModelKey(context));
+  if (!key) return std::optional<holiscene::PrerankModel>();
+  ArtifactStore& store = *context.store;
+  HS_ASSIGN_OR_RETURN(std::optional<StageRunSummary> hit, CacheHit(store, *key));
+  if (!hit && !config.prerank_model_from().empty())
+    return Status::FailedPrecondition(fmt::format(
+        "proposals.prerank_model_from: the pre-ranker of {} ({}) is not in the store: run "
+        "hs-extract proposals on that experiment first",
+        config.prerank_model_from(), key->ToString()));
+  if (!hit) {
+    HS_ASSIGN_OR_RETURN(const StageDefinition samples_def, PrerankSamplesDefinition(context));
+    const StageKey& dataset = samples_def.inputs[0];
+    const StageKey& layout = samples_def.inputs[1];
+    const StageKey& boundaries = samples_def.inputs[2];
+    const StageKey& truth = samples_def.inputs[3];
+    for (const StageKey& k : samples_def.inputs) HS_RETURN_IF_ERROR(RequireComplete(store, k));
+    holiscene::Split split;
+    HS_RETURN_IF_ERROR(store.Get(dataset.ItemKey("@split"), &split));
+    std::vector<std::string> train;
+    const int n = split.train_size(), k = std::min(n, config.prerank_frames());
+    for (int i = 0; i < k; ++i) train.push_back(split.train(static_cast<int>(static_cast<int64_t>(i) * n / k)));
+    if (train.empty())
+      return Status::FailedPrecondition(
+          "proposals.prerank_frames: the dataset's @split has no training frames to learn the "
+          "pre-ranker from (set proposals.prerank_model_from, or prerank_frames: 0)");
+    holiscene::FeatureNames names;
+    for (const std::string& name : PrerankFeatureNames()) names.add_names(name);
+    const holiscene::ExperimentConfig& experiment = *context.experiment;
+    HS_RETURN_IF_ERROR(RunPerFrameStage(
+        store, samples_def, train,
+        [&](const std::string& item) -> StatusOr<std::unique_ptr<google::protobuf::Message>> {
+          holiscene::Frame frame;
+          HS_RETURN_IF_ERROR(store.Get(dataset.ItemKey(item), &frame));
+          holiscene::RoomLayout room;
+          HS_RETURN_IF_ERROR(store.Get(layout.ItemKey(item), &room));
+          holiscene::BoundaryMaps maps;
+          HS_RETURN_IF_ERROR(store.Get(boundaries.ItemKey(item), &maps));
+          holiscene::FrameTruth ft;
+          HS_RETURN_IF_ERROR(store.Get(truth.ItemKey(item), &ft));
+          std::vector<std::vector<float>> cheap;
+          ProposalOptions all;
+          all.keep_all = true;
+          all.cheap_features = &cheap;
+          HS_ASSIGN_OR_RETURN(holiscene::FrameProposals fp,
+                              ComputeFrameProposals(frame, room, maps, experiment, nullptr, all));
+          auto out = std::make_unique<holiscene::PrerankSamples>();
+          out->set_num_features(static_cast<int>(PrerankFeatureNames().size()));
+          const std::vector<double> best = BestIoUs(fp, ft);
+          for (size_t i = 0; i < best.size(); ++i) {
+            for (float v : cheap[i]) out->add_features(v);
+            out->add_targets(static_cast<float>(best[i]));
+          }
+          return std::unique_ptr<google::protobuf::Message>(std::move(out));
+        },
+        context.runner, {{"@features", &names}}).status());
+    const StageKey samples_key = KeyOf(samples_def);
+    std::vector<float> x, y;
+    std::vector<size_t> frame_start;
+    for (const std::string& item : train) {
+      holiscene::PrerankSamples samples;
+      HS_RETURN_IF_ERROR(store.Get(samples_key.ItemKey(item), &samples));
+      if (samples.num_features() != static_cast<int>(PrerankFeatureNames().size()))
+        return Status::Corruption(fmt::format("{}: {} features, the code has {}",
+                                              samples_key.ItemKey(item), samples.num_features(),
+                                              PrerankFeatureNames().size()));
+      frame_start.push_back(y.size());
+      x.insert(x.end(), samples.features().begin(), samples.features().end());
+      y.insert(y.end(), samples.targets().begin(), samples.targets().end());
+    }
+    frame_start.push_back(y.size());
+    HS_ASSIGN_OR_RETURN(holiscene::PrerankModel model,
+                        FitPrerankModel(x, y, static_cast<int>(train.size()), config.prerank_l2()));
+    // What the cap keeps of the good segments, frame by frame.
+    const size_t f = PrerankFeatureNames().size();
+    int64_t good = 0, kept = 0;
+    for (size_t i = 0; i + 1 < frame_start.size(); ++i) {
+      std::vector<std::pair<double, size_t>> order;
+      for (size_t r = frame_start[i]; r < frame_start[i + 1]; ++r)
+        order.emplace_back(-PrerankScore(model, std::span<const float>(&x[r * f], f)), r);
+      std::stable_sort(order.begin(), order.end(),
+                       [](const auto& a, const auto& b) { return a.first < b.first; });
+      for (size_t k = 0; k < order.size(); ++k)
+        if (y[order[k].second] > 0.5) {
+          ++good;
+          kept += config.max_proposals() == 0 || static_cast<int>(k) < config.max_proposals();
+        }
+    }
+    model.set_kept_good(good ? static_cast<double>(kept) / good : 0);
+    spdlog::info("prerank-model: {} segments of {} training frames; correlation {:.3f}; the cap "
+                 "of {} keeps {:.3f} of the segments with 3D IoU > 0.5",
+                 model.train_rows(), model.train_frames(), model.correlation(),
+                 config.max_proposals(), model.kept_good());
+    HS_ASSIGN_OR_RETURN(const StageDefinition model_def, PrerankModelDefinition(context));
+    HS_RETURN_IF_ERROR(RunPerFrameStage(store, model_def, {}, nullptr, context.runner,
+                                        {{"@model", &model}}).status());
+  }
+  holiscene::PrerankModel model;
+  HS_RETURN_IF_ERROR(store.Get(key->ItemKey("@model"), &model));
+  if (model.mean_size() != static_cast<int>(PrerankFeatureNames().size()) ||
+      model.scale_size() != model.mean_size() || model.weights_size() != 2 * model.mean_size())
+    return Status::Corruption(fmt::format("{}: a pre-ranker of {} features, the code has {}",
+                                          key->ItemKey("@model"), model.mean_size(),
+                                          PrerankFeatureNames().size()));
+  return std::optional<holiscene::PrerankModel>(std::move(model));
+}
+
+}  // namespace
+
+StatusOr<StageKey> PrerankSamplesStageKey(const StageContext& context) {
+  HS_ASSIGN_OR_RETURN(StageDefinition def, PrerankSamplesDefinition(context));
+  return KeyOf(def);
+}
+StatusOr<std::optional<StageKey>> PrerankModelStageKey(const StageContext& context) {
+  return PrerankModelKey(context);
+}
+
 StatusOr<StageRunSummary> RunProposalsStage(const StageContext& context) {
   ArtifactStore& store = *context.store;
   HS_ASSIGN_OR_RETURN(const StageDefinition def, ProposalsDefinition(context));
@@ -451,6 +873,10 @@ StatusOr<StageRunSummary> RunProposalsStage(const StageContext& context) {
   HS_RETURN_IF_ERROR(CpmcOptionsFrom(context.experiment->proposals()).status());
   HS_ASSIGN_OR_RETURN(std::optional<StageRunSummary> hit, CacheHit(store, KeyOf(def)));
   if (hit) return *hit;
+  HS_ASSIGN_OR_RETURN(const std::optional<holiscene::PrerankModel> prerank,
+                      EnsurePrerankModel(context));
+  ProposalOptions proposal_options;
+  if (prerank) proposal_options.prerank = &*prerank;
   for (const StageKey& key : def.inputs) HS_RETURN_IF_ERROR(RequireComplete(store, key));
   HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, dataset));
   holiscene::FeatureNames names;
@@ -470,7 +896,8 @@ StatusOr<StageRunSummary> RunProposalsStage(const StageContext& context) {
         HS_RETURN_IF_ERROR(store.Get(boundaries.ItemKey(item), &maps));
         ProposalTimings t;
         HS_ASSIGN_OR_RETURN(holiscene::FrameProposals proposals,
-                            ComputeFrameProposals(frame, room, maps, experiment, &t));
+                            ComputeFrameProposals(frame, room, maps, experiment, &t,
+                                                  proposal_options));
         {
           std::lock_guard<std::mutex> lock(mutex);
           ++frames;

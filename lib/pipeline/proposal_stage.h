@@ -1,10 +1,15 @@
 // The proposal stages, in order:
+//   "prerank-samples" and "prerank-model" (hs-extract proposals, first; when
+//     proposals.prerank_frames > 0): on an even subset of the training frames every segment's
+//     cheap features and its cuboid's best 3D IoU (holiscene.PrerankSamples), then "@model"
+//     (holiscene.PrerankModel), the ridge regression that picks the segments the proposals fit.
+//     Reads: dataset, layout, boundaries, gt-cuboids.
 //   "proposals" (hs-extract proposals): per frame, CPMC-RGBD segments (lib/segment/cpmc.h) on
 //     the boundary maps' grid, on a superpixel-contracted graph, each with the cuboid fitted
 //     around its points as the ground truth is fitted (lib/geometry/cuboid_fit.h, then the
 //     completion of lib/pipeline/box_completion.h) and its ranking features
 //     (lib/segment/segment_features.h). holiscene.FrameProposals; "@features" names the features.
-//     Reads: dataset, layout, boundaries.
+//     Reads: dataset, layout, boundaries (and the pre-ranker).
 //   "ranker" (hs-train-ranker): "@model" (holiscene.RankerModel), an RBF SVR from a proposal's
 //     features to its best 3D IoU with a ground-truth cuboid of its frame, trained on the
 //     training split; C and gamma by cross-validation. Reads: proposals, gt-cuboids.
@@ -14,8 +19,15 @@
 // Thread-safety: as RunPerFrameStage.
 #pragma once
 
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
 #include "lib/pipeline/stage_context.h"
 #include "lib/segment/nms.h"
+#include "lib/segment/segment_features.h"
 #include "schemas/boundary.pb.h"
 #include "schemas/dataset.pb.h"
 #include "schemas/geometry.pb.h"
@@ -24,10 +36,14 @@
 namespace hs {
 
 // Code versions, one per stage: bump a stage's when its algorithm changes.
-inline constexpr int kProposalsCodeVersion = 1;
+inline constexpr int kProposalsCodeVersion = 2;  // 2: subframes, the pre-ranker
 inline constexpr int kRankerCodeVersion = 2;  // 2: folds by whole frames, the C and gamma grid
 inline constexpr int kCandidatesCodeVersion = 1;
 
+StatusOr<StageKey> PrerankSamplesStageKey(const StageContext& context);
+// The pre-ranker model the proposals read (this experiment's, or proposals.prerank_model_from's);
+// nullopt when proposals.prerank_frames is 0 and nothing is named.
+StatusOr<std::optional<StageKey>> PrerankModelStageKey(const StageContext& context);
 StatusOr<StageKey> ProposalsStageKey(const StageContext& context);
 StatusOr<StageKey> RankerStageKey(const StageContext& context);
 StatusOr<StageKey> CandidatesStageKey(const StageContext& context);
@@ -59,11 +75,52 @@ struct ProposalTimings {
   int64_t proposals = 0;      // kept
 };
 
+struct ProposalOptions {
+  // The pre-ranker: the cap (proposals.max_proposals) keeps the segments it scores highest;
+  // null = the cap takes segments in turn from each CPMC problem.
+  const holiscene::PrerankModel* prerank = nullptr;
+  // No cap: every distinct segment gets its cuboid (the pre-ranker's training frames).
+  bool keep_all = false;
+  // When set, each output proposal's pre-ranker features are appended (PrerankFeatureNames).
+  std::vector<std::vector<float>>* cheap_features = nullptr;
+};
+
 // The proposals of one frame (what the proposals stage stores for it).
 StatusOr<holiscene::FrameProposals> ComputeFrameProposals(
     const holiscene::Frame& frame, const holiscene::RoomLayout& layout,
     const holiscene::BoundaryMaps& maps, const holiscene::ExperimentConfig& experiment,
-    ProposalTimings* timings = nullptr);
+    ProposalTimings* timings = nullptr, const ProposalOptions& options = {});
+
+// The pre-ranker's cheap features of a segment, from sums over its superpixels (no mask, no
+// cuboid): their names, in order.
+const std::vector<std::string>& PrerankFeatureNames();
+// The pre-ranker's predicted 3D IoU of a segment from its features (PrerankFeatureNames order).
+double PrerankScore(const holiscene::PrerankModel& model, std::span<const float> features);
+// The ridge regression of the "prerank-model" stage over row-major `features` (one row of
+// PrerankFeatureNames().size() per target) from `frames` frames. FailedPrecondition when there
+// are fewer than 10 rows.
+StatusOr<holiscene::PrerankModel> FitPrerankModel(std::span<const float> features,
+                                                  std::span<const float> targets, int frames,
+                                                  double l2);
+
+// One frame on the proposal grid (the frame shrunk to the boundary maps' size, its measured
+// points and normals in the room frame), for fitting boxes to masks as the proposals stage fits
+// a segment's: e.g. to the ground-truth masks, the box a perfect segment would give.
+class ProposalGrid {
+ public:
+  static StatusOr<ProposalGrid> Prepare(const holiscene::Frame& frame,
+                                        const holiscene::RoomLayout& layout,
+                                        const holiscene::BoundaryMaps& maps);
+  int width() const;
+  int height() const;
+  // The box of `mask` (CV_8UC1, width() x height(), nonzero = inside); has_cuboid is false
+  // when too few of its pixels have depth. Not thread-safe (one grid per thread).
+  StatusOr<SegmentBox> FitBox(const cv::Mat& mask, const holiscene::ProposalsConfig& config);
+
+ private:
+  struct Impl;
+  std::shared_ptr<Impl> impl_;
+};
 
 // A stored proposal's run-length mask on its frame's proposal grid.
 RunLengthMask ProposalMask(const holiscene::FrameProposals& proposals,

@@ -558,6 +558,51 @@ Section BoundariesSection(const std::vector<Experiment>& experiments) {
   return s;
 }
 
+// The proposals' figures, then the objects by visible size and by class: how many have a
+// segment of region IoU > 0.5, a cuboid of 3D IoU > 0.5, and a good segment with a bad cuboid.
+Section ProposalsSection(const std::vector<Experiment>& experiments) {
+  Section s;
+  s.id = "proposals";
+  s.title = "Proposals";
+  s.intro = "Per object, the best proposal's region IoU with its mask and 3D IoU of its cuboid; "
+            "then the same by the object's visible area (share of the image) and by class, with "
+            "the fit failures (a segment of region IoU > 0.7 whose cuboid has 3D IoU <= 0.5).";
+  const auto have = Having(experiments, "proposals", &s);
+  if (have.empty()) return s;
+  s.blocks.push_back(PlainTable("proposals-table", "", "", have, "proposals", {"split"}));
+  for (const auto& [part, title] : {std::pair<std::string, std::string>{"by_size", "visible area"},
+                                    {"by_class", "class"}}) {
+    const std::vector<std::string> subs = {"objects", "region > 0.5", "3D IoU > 0.5", "fit failures"};
+    Table t = GroupedTable("proposals-" + part, "Objects by " + title, "", have,
+                           SameColumns({title}, have.size(), subs));
+    std::vector<std::string> names;
+    for (const Experiment* e : have) {
+      const Json* rows = At(e->Get("proposals"), part);
+      if (rows && rows->is_array())
+        for (const Json& row : *rows) Union(&names, {String(At(&row, "name"), "?")});
+    }
+    for (const std::string& name : names) {
+      Row r;
+      r.cells.push_back(TextCell(name));
+      for (const Experiment* e : have) {
+        const Json* found = nullptr;
+        const Json* rows = At(e->Get("proposals"), part);
+        if (rows && rows->is_array())
+          for (const Json& row : *rows)
+            if (String(At(&row, "name"), "") == name) found = &row;
+        r.cells.push_back(NumberCell(found ? Number(At(found, "objects")) : std::nullopt, 0));
+        r.cells.push_back(NumberCell(found ? Number(At(found, "region_recall_50")) : std::nullopt, 3));
+        r.cells.push_back(NumberCell(found ? Number(At(found, "cuboid_recall_50")) : std::nullopt, 3));
+        r.cells.push_back(NumberCell(found ? Number(At(found, "fit_failures")) : std::nullopt, 0));
+      }
+      t.rows.push_back(std::move(r));
+    }
+    if (!t.rows.empty()) s.blocks.push_back(std::move(t));
+  }
+  AddProvenance(have, {"proposals"}, &s);
+  return s;
+}
+
 Section RecallSection(const std::vector<Experiment>& experiments) {
   Section s;
   s.id = "recall";
@@ -1495,9 +1540,7 @@ StatusOr<Document> BuildReport(const std::vector<ExperimentInput>& inputs,
                                     "3D IoU of the cuboids fitted to the annotated objects' points "
                                     "against the generator's true boxes."));
   d.sections.push_back(BoundariesSection(experiments));
-  d.sections.push_back(PlainSection(experiments, "proposals", "proposals", "Proposals",
-                                    "Per object, the best proposal's region IoU with its mask and "
-                                    "3D IoU of its cuboid."));
+  d.sections.push_back(ProposalsSection(experiments));
   d.sections.push_back(RecallSection(experiments));
   d.sections.push_back(UnariesSection(experiments));
   d.sections.push_back(Table1Section(experiments));

@@ -87,6 +87,18 @@ struct CpmcOptions {
   // The lambda schedule of CPMC's uniform unary (f = 0: only the seeds, lambda and the
   // pairwise term), strictly increasing, > 0. Empty = no uniform problems. Default empty.
   std::vector<double> uniform_lambdas;
+  // CPMC's subframes: foreground seeds on a subframe_grid x subframe_grid lattice (placed as
+  // `grid`'s), each solved once per scale with the outside of a rectangle centred on it as
+  // background: the rectangle is `scale` of the image's width and height, clipped to the image,
+  // and its nodes are those whose centre lies inside it, at least border_width pixels from its
+  // edge. The background's colour-depth model is the k-means of the rectangle's band of
+  // 2 * border_width pixels; a node's unary takes it at its mean colour and depth (its area
+  // times the mean's distance to the nearest centre, for the seed's model and the band's). A subframe problem is solved on its rectangle's nodes alone (the
+  // pairwise terms to the outside become costs of the figure), so it costs about `scale`^2 of
+  // a frame problem. Each uses the lambda schedule of the colour-depth unary. Empty scales = no
+  // subframes. Scales in (0, 1], strictly increasing; subframe_grid >= 1. Defaults empty, 12.
+  std::vector<double> subframe_scales;
+  int subframe_grid = 12;
   // Segments with fewer pixels are dropped. Pixels, >= 1. Default 60 (0.08% of 320x240).
   int min_area = 60;
   // Segments covering more than this fraction of the image are dropped. In (0, 1]. Default 0.8.
@@ -108,8 +120,9 @@ struct CpmcInput {
 struct CpmcSegment {
   std::vector<int> nodes;  // the figure's nodes, ascending
   int64_t area = 0;        // pixels
-  int seed = 0;            // seed index j * grid + i
+  int seed = 0;            // seed index j * grid + i (of subframe_grid for a subframe)
   CpmcBorder border = CpmcBorder::kAll;
+  int subframe = -1;       // index into subframe_scales, -1 for a frame problem
   bool uniform = false;    // from the uniform unary (else the colour-depth one)
   double lambda = 0;       // the smallest lambda of the schedule giving this cut in its problem
   double energy = 0;       // E_lambda at that lambda, seed and border infinities excluded
@@ -126,8 +139,8 @@ struct CpmcTimings {
   int64_t cuts = 0;        // cuts found (before deduplication)
 };
 
-// The distinct segments (by node set) of all problems, in problem order (seed, then border),
-// then lambda. A seed whose nodes touch a background seed is skipped for that variant.
+// The distinct segments (by node set) of all problems, in problem order (the frame problems by
+// seed, then border; then the subframe problems by seed, then scale), then lambda. A seed whose nodes touch a background seed is skipped for that variant.
 // Errors: options out of range, images of wrong type or size (naming the field).
 StatusOr<std::vector<CpmcSegment>> ComputeCpmcSegments(const CpmcInput& input,
                                                        const CpmcOptions& options,

@@ -14,12 +14,15 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
+#include <span>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "lib/core/proto_text.h"
+#include "lib/core/rng.h"
 #include "lib/geometry/iou3d.h"
 #include "lib/pipeline/boundary_stage.h"
 #include "lib/pipeline/dataset_stage.h"
@@ -71,6 +74,8 @@ class ProposalStageTest : public testing::Test {
     p.set_num_lambdas(8);
     p.set_num_uniform_lambdas(4);
     p.set_max_proposals(80);
+    p.set_subframe_grid(4);    // 16 subframe seeds at the two default scales
+    p.set_prerank_frames(3);   // the pre-ranker on 3 of the 6 training frames
     e.mutable_eval()->set_split("test");
     return e;
   }
@@ -467,9 +472,83 @@ TEST_F(ProposalStageTest, StagesRunCacheAndMeetTheirContracts) {
     CheckEvaluations(context);
   }
   {
+    SCOPED_TRACE("pre-ranker");
+    // Its model is a complete stage of its own with one weight per feature and its square; every
+    // proposal carries its score, and the frame's capped segments are the best scored.
+    auto model_key = PrerankModelStageKey(context);
+    ASSERT_TRUE(model_key.ok() && model_key->has_value());
+    EXPECT_TRUE(RequireComplete(**store, **model_key).ok());
+    holiscene::PrerankModel model;
+    ASSERT_TRUE((*store)->Get((*model_key)->ItemKey("@model"), &model).ok());
+    const int f = static_cast<int>(PrerankFeatureNames().size());
+    EXPECT_EQ(model.mean_size(), f);
+    EXPECT_EQ(model.weights_size(), 2 * f);
+    EXPECT_EQ(model.train_frames(), 3);
+    EXPECT_GT(model.train_rows(), 100);
+    EXPECT_GT(model.correlation(), 0.2);  // cheap features do carry the cuboid's overlap
+    EXPECT_GE(model.kept_good(), 0.0);
+    EXPECT_LE(model.kept_good(), 1.0);
+    auto samples_key = PrerankSamplesStageKey(context);
+    ASSERT_TRUE(samples_key.ok());
+    EXPECT_EQ(CountKeys(**store, samples_key->Prefix()), 3 + 2);  // frames, @features, @manifest
+    holiscene::FrameProposals fp;
+    auto items = ListStageItems(**store, proposals->key);
+    ASSERT_TRUE(items.ok() && !items->empty());
+    ASSERT_TRUE((*store)->Get(proposals->key.ItemKey(items->front()), &fp).ok());
+    for (const holiscene::Proposal& p : fp.proposals()) EXPECT_TRUE(p.has_prerank_score());
+    // Another experiment's pre-ranker: its key, not a new one; one without a pre-ranker of its
+    // own is refused by name.
+    const std::string other_path = dir_->Sub("other.pbtxt");
+    std::ofstream(other_path) << ToTextFormat(*experiment_);
+    holiscene::ExperimentConfig borrowing = *experiment_;
+    borrowing.mutable_proposals()->set_prerank_model_from(other_path);
+    auto borrowed = PrerankModelStageKey(ContextFor(**store, borrowing));
+    ASSERT_TRUE(borrowed.ok()) << borrowed.status().ToString();
+    ASSERT_TRUE(borrowed->has_value());
+    EXPECT_EQ((*borrowed)->ToString(), (*model_key)->ToString());
+    holiscene::ExperimentConfig without = *experiment_;
+    without.mutable_proposals()->set_prerank_frames(0);
+    std::ofstream(other_path) << ToTextFormat(without);
+    auto refused = PrerankModelStageKey(ContextFor(**store, borrowing));
+    ASSERT_FALSE(refused.ok());
+    EXPECT_NE(refused.status().message().find("proposals.prerank_model_from"), std::string::npos)
+        << refused.status().message();
+    // No pre-ranker: no such stage, and another proposals key.
+    auto none = PrerankModelStageKey(ContextFor(**store, without));
+    ASSERT_TRUE(none.ok());
+    EXPECT_FALSE(none->has_value());
+    auto none_key = ProposalsStageKey(ContextFor(**store, without));
+    ASSERT_TRUE(none_key.ok());
+    EXPECT_NE(none_key->ToString(), proposals->key.ToString());
+  }
+  {
     SCOPED_TRACE("bad configs");
     CheckBadConfigs(**store, *experiment_);
   }
+}
+
+TEST(PrerankModelTest, RidgeRecoversALinearAndSquaredTarget) {
+  // Targets made from feature 0 and the square of feature 1 (standardised), plus little noise:
+  // the fit's predictions follow them, and too few rows is a clear error.
+  const int f = static_cast<int>(PrerankFeatureNames().size());
+  Rng rng(3);
+  std::vector<float> x, y;
+  for (int r = 0; r < 2000; ++r) {
+    std::vector<float> row(f);
+    for (float& v : row) v = static_cast<float>(rng.Normal());
+    x.insert(x.end(), row.begin(), row.end());
+    y.push_back(static_cast<float>(0.3 + 0.1 * row[0] + 0.05 * row[1] * row[1] + 0.005 * rng.Normal()));
+  }
+  auto model = FitPrerankModel(x, y, 10, 1.0);
+  ASSERT_TRUE(model.ok()) << model.status().ToString();
+  EXPECT_GT(model->correlation(), 0.99);
+  double worst = 0;
+  for (int r = 0; r < 2000; ++r)
+    worst = std::max(worst, std::abs(PrerankScore(*model, std::span<const float>(&x[r * f], f)) - y[r]));
+  EXPECT_LT(worst, 0.05);
+  auto few = FitPrerankModel(std::span<const float>(x.data(), 5 * f), std::span<const float>(y.data(), 5), 1, 1.0);
+  ASSERT_FALSE(few.ok());
+  EXPECT_NE(few.status().message().find("prerank-model"), std::string::npos);
 }
 
 TEST_F(ProposalStageTest, ProposalsDoNotDependOnTheThreadCount) {

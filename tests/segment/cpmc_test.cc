@@ -109,12 +109,19 @@ cv::Mat PixelNodes(cv::Size size) {
   return nodes;
 }
 
-// The nodes of seed `index`'s square, as cpmc.h places it.
-std::vector<int> SeedNodes(const cv::Mat& nodes, const CpmcOptions& o, int index) {
-  const int i = index % o.grid, j = index / o.grid;
+// The centre pixel of seed `index` on a grid x grid lattice, as cpmc.h places it.
+cv::Point SeedCentre(cv::Size size, int grid, int index) {
+  const int i = index % grid, j = index / grid;
+  return {static_cast<int>(std::lround((i + 1.0) * size.width / (grid + 1.0))),
+          static_cast<int>(std::lround((j + 1.0) * size.height / (grid + 1.0)))};
+}
+
+// The nodes of seed `index`'s square (of the subframe lattice when `subframe`).
+std::vector<int> SeedNodes(const cv::Mat& nodes, const CpmcOptions& o, int index,
+                           bool subframe = false) {
   const int w = nodes.cols, h = nodes.rows;
-  const int cx = static_cast<int>(std::lround((i + 1.0) * w / (o.grid + 1.0)));
-  const int cy = static_cast<int>(std::lround((j + 1.0) * h / (o.grid + 1.0)));
+  const cv::Point c = SeedCentre(nodes.size(), subframe ? o.subframe_grid : o.grid, index);
+  const int cx = c.x, cy = c.y;
   const int x0 = std::clamp(cx - o.seed_size / 2, 0, w - 1);
   const int y0 = std::clamp(cy - o.seed_size / 2, 0, h - 1);
   std::vector<int> out;
@@ -151,8 +158,9 @@ double CheckSegments(const BoxScene& scene, const cv::Mat& nodes, int num_nodes,
     EXPECT_GE(s.area, options.min_area);
     EXPECT_LE(s.area, options.max_area_fraction * pixels);
     EXPECT_GE(s.seed, 0);
-    EXPECT_LT(s.seed, options.grid * options.grid);
-    const std::vector<int> seed = SeedNodes(nodes, options, s.seed);
+    const int grid = s.subframe >= 0 ? options.subframe_grid : options.grid;
+    EXPECT_LT(s.seed, grid * grid);
+    const std::vector<int> seed = SeedNodes(nodes, options, s.seed, s.subframe >= 0);
     EXPECT_TRUE(std::includes(s.nodes.begin(), s.nodes.end(), seed.begin(), seed.end()))
         << "the segment lacks its seed's nodes";
     EXPECT_GE(s.cut, 0.0);
@@ -167,7 +175,9 @@ double CheckSegments(const BoxScene& scene, const cv::Mat& nodes, int num_nodes,
   for (size_t k = 1; k < segments.size(); ++k) {
     const CpmcSegment& a = segments[k - 1];
     const CpmcSegment& b = segments[k];
-    if (std::tie(a.seed, a.border, a.uniform) != std::tie(b.seed, b.border, b.uniform)) continue;
+    if (std::tie(a.seed, a.border, a.uniform, a.subframe) !=
+        std::tie(b.seed, b.border, b.uniform, b.subframe))
+      continue;
     EXPECT_LT(a.lambda, b.lambda) << "segment " << k;
     EXPECT_TRUE(std::includes(b.nodes.begin(), b.nodes.end(), a.nodes.begin(), a.nodes.end()))
         << "segment " << k << " does not contain segment " << k - 1;
@@ -183,6 +193,7 @@ void ExpectSameSegments(const std::vector<CpmcSegment>& a, const std::vector<Cpm
     EXPECT_EQ(a[k].seed, b[k].seed) << k;
     EXPECT_EQ(a[k].border, b[k].border) << k;
     EXPECT_EQ(a[k].uniform, b[k].uniform) << k;
+    EXPECT_EQ(a[k].subframe, b[k].subframe) << k;
     EXPECT_EQ(a[k].lambda, b[k].lambda) << k;  // bit-identical, not merely close
     EXPECT_EQ(a[k].energy, b[k].energy) << k;
     EXPECT_EQ(a[k].cut, b[k].cut) << k;
@@ -253,6 +264,65 @@ TEST(CpmcTest, UniformFamilyGivesSegmentsToo) {
   ASSERT_FALSE(segments->empty());
   for (const CpmcSegment& s : *segments) EXPECT_TRUE(s.uniform);
   CheckSegments(scene, superpixels->labels, superpixels->count, options, *segments);
+}
+
+TEST(CpmcTest, SubframesAreLocalAndRecoverTheBox) {
+  const BoxScene scene = DrawBoxScene(320, 240, 5);
+  SuperpixelOptions sp;
+  sp.region_size = 8;
+  auto superpixels = ComputeSuperpixels(scene.rgb, scene.depth, scene.boundary, sp);
+  ASSERT_TRUE(superpixels.ok());
+  const CpmcInput input{scene.rgb, scene.depth, scene.boundary, superpixels->labels,
+                        superpixels->count};
+  CpmcOptions frame_only;
+  frame_only.grid = 2;  // a frame problem's seeds; the subframes have their own lattice
+  CpmcOptions options = frame_only;
+  options.subframe_scales = {0.4, 0.6};
+  options.subframe_grid = 5;
+  CpmcTimings frame_timings, timings;
+  auto base = ComputeCpmcSegments(input, frame_only, &frame_timings);
+  auto segments = ComputeCpmcSegments(input, options, &timings);
+  ASSERT_TRUE(base.ok() && segments.ok()) << segments.status().ToString();
+  // The frame problems come first and are the same; at most one problem per seed and scale is
+  // added (a seed whose rectangle holds only its own nodes is skipped).
+  ASSERT_GE(segments->size(), base->size());
+  for (size_t k = 0; k < base->size(); ++k) EXPECT_EQ((*segments)[k].nodes, (*base)[k].nodes);
+  EXPECT_GT(timings.problems, frame_timings.problems);
+  EXPECT_LE(timings.problems, frame_timings.problems + 25 * 2);
+  const double best = CheckSegments(scene, superpixels->labels, superpixels->count, options,
+                                    *segments);
+  EXPECT_GT(best, 0.9);
+  // Every subframe segment lies in its rectangle: each node's centre within it.
+  int subframe_segments = 0;
+  double best_subframe = 0;
+  std::vector<double> cx(superpixels->count, 0), cy(superpixels->count, 0), n(superpixels->count, 0);
+  for (int y = 0; y < 240; ++y)
+    for (int x = 0; x < 320; ++x) {
+      const int v = superpixels->labels.at<int>(y, x);
+      cx[v] += x, cy[v] += y, n[v] += 1;
+    }
+  for (const CpmcSegment& s : *segments) {
+    if (s.subframe < 0) continue;
+    ++subframe_segments;
+    EXPECT_LT(s.subframe, 2);
+    const double scale = options.subframe_scales[s.subframe];
+    const cv::Point c = SeedCentre(cv::Size(320, 240), options.subframe_grid, s.seed);
+    const double half_w = std::lround(scale * 320) / 2.0 + 1, half_h = std::lround(scale * 240) / 2.0 + 1;
+    for (int v : s.nodes) {
+      EXPECT_LE(std::abs(cx[v] / n[v] - c.x), half_w) << "seed " << s.seed << " node " << v;
+      EXPECT_LE(std::abs(cy[v] / n[v] - c.y), half_h) << "seed " << s.seed << " node " << v;
+    }
+    best_subframe = std::max(best_subframe, RegionIoU(SegmentMask(superpixels->labels,
+                                                                  superpixels->count, s),
+                                                      scene.box_mask));
+  }
+  EXPECT_GT(subframe_segments, 0);
+  // The centre subframe seed (160, 120) is on the box (120..200 x 100..190), whose 80x90
+  // outline fits in a 0.4 or 0.6 rectangle around it.
+  EXPECT_GT(best_subframe, 0.9);
+
+  options.subframe_scales = {0.5, 0.4};
+  EXPECT_FALSE(ComputeCpmcSegments(input, options).ok());
 }
 
 // The message of a failed run, or "" when it succeeded.
