@@ -60,6 +60,8 @@ timed "hs-extract boundaries (built-in weights)" "$frames" 0 \
   "$bin/hs-extract" boundaries --experiment "$exp" --cache "$cache" --threads 1 -q
 timed "hs-extract proposals (CPMC-RGBD + cuboids)" "$frames" 0 \
   "$bin/hs-extract" proposals --experiment "$exp" --cache "$cache" --threads 1
+grep -o 'prerank-samples/[0-9a-f]*: .*' "$tmp/stderr" | sed 's/^/  pre-ranker learning (in the row above): /'
+grep -o 'prerank-model: .*' "$tmp/stderr" | sed 's/^/  /'
 grep -o 'proposals: per frame.*' "$tmp/stderr" | sed 's/^/  /'
 timed "hs-train-ranker (per training frame)" "$frames" 0 \
   "$bin/hs-train-ranker" --experiment "$exp" --cache "$cache" -q

@@ -75,12 +75,11 @@ Status ComputeFrames(const hs::StageContext& context, const holiscene::Experimen
       auto one = [&]() -> Status {
         const std::string& item = items[i];
         FrameResult& r = (*results)[i];
-        holiscene::Frame frame;
-        HS_RETURN_IF_ERROR(store.Get(dataset.ItemKey(item), &frame));
-        holiscene::RoomLayout room;
-        HS_RETURN_IF_ERROR(store.Get(layout.ItemKey(item), &room));
-        holiscene::BoundaryMaps maps;
-        HS_RETURN_IF_ERROR(store.Get(boundaries.ItemKey(item), &maps));
+        hs::ProposalInputs in;
+        HS_RETURN_IF_ERROR(hs::ReadProposalInputs(store, dataset, layout, boundaries, item, &in));
+        const holiscene::Frame& frame = in.frame;
+        const holiscene::RoomLayout& room = in.layout;
+        const holiscene::BoundaryMaps& maps = in.maps;
         HS_RETURN_IF_ERROR(store.Get(truth.ItemKey(item), &r.truth));
         const auto t0 = hs::SteadyClock::now();
         HS_ASSIGN_OR_RETURN(r.proposals,
@@ -131,15 +130,10 @@ Status ComputeFrames(const hs::StageContext& context, const holiscene::Experimen
 
 // Rows of the ranker's regression: every proposal with its best 3D IoU.
 void AddRankerRows(const FrameResult& r, std::vector<double>* x, std::vector<double>* y) {
-  std::vector<hs::Cuboid> gt;
-  for (const auto* o : hs::EvaluatedObjects(r.truth)) gt.push_back(hs::CuboidFromProto(o->cuboid()));
-  for (const holiscene::Proposal& p : r.proposals.proposals()) {
-    double best = 0;
-    if (p.has_cuboid())
-      for (const hs::Cuboid& g : gt) best = std::max(best, hs::IoU3d(hs::CuboidFromProto(p.cuboid()), g));
+  for (const holiscene::Proposal& p : r.proposals.proposals())
     x->insert(x->end(), p.features().begin(), p.features().end());
-    y->push_back(best);
-  }
+  const std::vector<double> best = hs::ProposalBestIoUs(r.proposals, r.truth);
+  y->insert(y->end(), best.begin(), best.end());
 }
 
 Status Run(const hs::StageContext& context, const std::string& set, int every, int offset,

@@ -730,8 +730,10 @@ StatusOr<StageKey> CandidatesStageKey(const StageContext& context) {
 
 namespace {
 
-// Every proposal's best 3D IoU with a truth of its frame (0 without a cuboid).
-std::vector<double> BestIoUs(const holiscene::FrameProposals& fp, const holiscene::FrameTruth& truth) {
+}  // namespace
+
+std::vector<double> ProposalBestIoUs(const holiscene::FrameProposals& fp,
+                                     const holiscene::FrameTruth& truth) {
   std::vector<Cuboid> gt;
   for (const auto* o : EvaluatedObjects(truth)) gt.push_back(CuboidFromProto(o->cuboid()));
   std::vector<double> best;
@@ -743,6 +745,16 @@ std::vector<double> BestIoUs(const holiscene::FrameProposals& fp, const holiscen
   }
   return best;
 }
+
+Status ReadProposalInputs(ArtifactStore& store, const StageKey& dataset, const StageKey& layout,
+                          const StageKey& boundaries, const std::string& item,
+                          ProposalInputs* out) {
+  HS_RETURN_IF_ERROR(store.Get(dataset.ItemKey(item), &out->frame));
+  HS_RETURN_IF_ERROR(store.Get(layout.ItemKey(item), &out->layout));
+  return store.Get(boundaries.ItemKey(item), &out->maps);
+}
+
+namespace {
 
 // The pre-ranker this experiment's proposals use, learned first when it is this experiment's
 // (its samples on an even subset of the training frames, then the model); nullopt without one.
@@ -779,12 +791,8 @@ StatusOr<std::optional<holiscene::PrerankModel>> EnsurePrerankModel(const StageC
     HS_RETURN_IF_ERROR(RunPerFrameStage(
         store, samples_def, train,
         [&](const std::string& item) -> StatusOr<std::unique_ptr<google::protobuf::Message>> {
-          holiscene::Frame frame;
-          HS_RETURN_IF_ERROR(store.Get(dataset.ItemKey(item), &frame));
-          holiscene::RoomLayout room;
-          HS_RETURN_IF_ERROR(store.Get(layout.ItemKey(item), &room));
-          holiscene::BoundaryMaps maps;
-          HS_RETURN_IF_ERROR(store.Get(boundaries.ItemKey(item), &maps));
+          ProposalInputs in;
+          HS_RETURN_IF_ERROR(ReadProposalInputs(store, dataset, layout, boundaries, item, &in));
           holiscene::FrameTruth ft;
           HS_RETURN_IF_ERROR(store.Get(truth.ItemKey(item), &ft));
           std::vector<std::vector<float>> cheap;
@@ -792,10 +800,11 @@ StatusOr<std::optional<holiscene::PrerankModel>> EnsurePrerankModel(const StageC
           all.keep_all = true;
           all.cheap_features = &cheap;
           HS_ASSIGN_OR_RETURN(holiscene::FrameProposals fp,
-                              ComputeFrameProposals(frame, room, maps, experiment, nullptr, all));
+                              ComputeFrameProposals(in.frame, in.layout, in.maps, experiment,
+                                                    nullptr, all));
           auto out = std::make_unique<holiscene::PrerankSamples>();
           out->set_num_features(static_cast<int>(PrerankFeatureNames().size()));
-          const std::vector<double> best = BestIoUs(fp, ft);
+          const std::vector<double> best = ProposalBestIoUs(fp, ft);
           for (size_t i = 0; i < best.size(); ++i) {
             for (float v : cheap[i]) out->add_features(v);
             out->add_targets(static_cast<float>(best[i]));
@@ -888,15 +897,11 @@ StatusOr<StageRunSummary> RunProposalsStage(const StageContext& context) {
   HS_ASSIGN_OR_RETURN(StageRunSummary summary, RunPerFrameStage(
       store, def, items,
       [&](const std::string& item) -> StatusOr<std::unique_ptr<google::protobuf::Message>> {
-        holiscene::Frame frame;
-        HS_RETURN_IF_ERROR(store.Get(dataset.ItemKey(item), &frame));
-        holiscene::RoomLayout room;
-        HS_RETURN_IF_ERROR(store.Get(layout.ItemKey(item), &room));
-        holiscene::BoundaryMaps maps;
-        HS_RETURN_IF_ERROR(store.Get(boundaries.ItemKey(item), &maps));
+        ProposalInputs in;
+        HS_RETURN_IF_ERROR(ReadProposalInputs(store, dataset, layout, boundaries, item, &in));
         ProposalTimings t;
         HS_ASSIGN_OR_RETURN(holiscene::FrameProposals proposals,
-                            ComputeFrameProposals(frame, room, maps, experiment, &t,
+                            ComputeFrameProposals(in.frame, in.layout, in.maps, experiment, &t,
                                                   proposal_options));
         {
           std::lock_guard<std::mutex> lock(mutex);
@@ -919,10 +924,13 @@ StatusOr<StageRunSummary> RunProposalsStage(const StageContext& context) {
   if (frames > 0) {
     const double n = static_cast<double>(frames);
     spdlog::info(
-        "proposals: per frame {:.0f} segments, {:.0f} kept; ms: prepare {:.1f}, superpixels {:.1f}, "
-        "k-means and unaries {:.1f}, graph {:.1f}, max-flow {:.1f}, selection {:.1f}, cuboids "
-        "{:.1f}, features {:.1f}",
-        total.segments / n, total.proposals / n, total.prepare_ms / n, total.superpixels_ms / n,
+        "proposals: per frame {:.0f} segments, {:.0f} kept; ms {:.0f}: prepare {:.1f}, superpixels "
+        "{:.1f}, k-means and unaries {:.1f}, graph {:.1f}, max-flow {:.1f}, selection {:.1f}, "
+        "cuboids {:.1f}, features {:.1f}",
+        total.segments / n, total.proposals / n,
+        (total.prepare_ms + total.superpixels_ms + total.models_ms + total.graph_ms +
+         total.max_flow_ms + total.select_ms + total.fitting_ms + total.features_ms) / n,
+        total.prepare_ms / n, total.superpixels_ms / n,
         total.models_ms / n, total.graph_ms / n, total.max_flow_ms / n, total.select_ms / n,
         total.fitting_ms / n, total.features_ms / n);
   }
@@ -950,9 +958,7 @@ StatusOr<RankerRows> CollectRankerRows(ArtifactStore& store, const StageKey& pro
     HS_RETURN_IF_ERROR(store.Get(proposals.ItemKey(item), &fp));
     holiscene::FrameTruth ft;
     HS_RETURN_IF_ERROR(store.Get(truth.ItemKey(item), &ft));
-    const auto objects = EvaluatedObjects(ft);
-    std::vector<Cuboid> gt;
-    for (const auto* o : objects) gt.push_back(CuboidFromProto(o->cuboid()));
+    const std::vector<double> best = ProposalBestIoUs(fp, ft);
     ++rows.frames;
     for (int i = 0; i < fp.proposals_size(); ++i) {
       const holiscene::Proposal& p = fp.proposals(i);
@@ -960,13 +966,8 @@ StatusOr<RankerRows> CollectRankerRows(ArtifactStore& store, const StageKey& pro
         return Status::Corruption(fmt::format(
             "{}: proposal {} has {} features, the code has {}: rerun hs-extract proposals",
             proposals.ItemKey(item), i, p.features_size(), rows.num_features));
-      double best = 0;
-      if (p.has_cuboid()) {
-        const Cuboid c = CuboidFromProto(p.cuboid());
-        for (const Cuboid& g : gt) best = std::max(best, IoU3d(c, g));
-      }
       rows.features.insert(rows.features.end(), p.features().begin(), p.features().end());
-      rows.targets.push_back(best);
+      rows.targets.push_back(best[i]);
       rows.frame.push_back(rows.frames - 1);
     }
   }

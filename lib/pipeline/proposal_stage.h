@@ -91,6 +91,22 @@ StatusOr<holiscene::FrameProposals> ComputeFrameProposals(
     const holiscene::BoundaryMaps& maps, const holiscene::ExperimentConfig& experiment,
     ProposalTimings* timings = nullptr, const ProposalOptions& options = {});
 
+// What ComputeFrameProposals reads of one frame, read from the dataset, layout and
+// boundaries stages.
+struct ProposalInputs {
+  holiscene::Frame frame;
+  holiscene::RoomLayout layout;
+  holiscene::BoundaryMaps maps;
+};
+Status ReadProposalInputs(ArtifactStore& store, const StageKey& dataset, const StageKey& layout,
+                          const StageKey& boundaries, const std::string& item,
+                          ProposalInputs* out);
+
+// Every proposal's best 3D IoU with an evaluated truth of its frame (EvaluatedObjects; 0
+// without a cuboid): the ranker's and the pre-ranker's target.
+std::vector<double> ProposalBestIoUs(const holiscene::FrameProposals& fp,
+                                     const holiscene::FrameTruth& truth);
+
 // The pre-ranker's cheap features of a segment, from sums over its superpixels (no mask, no
 // cuboid): their names, in order.
 const std::vector<std::string>& PrerankFeatureNames();

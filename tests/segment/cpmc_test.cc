@@ -87,6 +87,13 @@ BoxScene DrawBoxScene(int width, int height, uint64_t seed) {
   return s;
 }
 
+// The scene's superpixels of side 8, the proposals' default graph.
+StatusOr<Superpixels> SuperpixelsOf(const BoxScene& scene) {
+  SuperpixelOptions sp;
+  sp.region_size = 8;
+  return ComputeSuperpixels(scene.rgb, scene.depth, scene.boundary, sp);
+}
+
 // CV_8UC1 mask (255 inside) of a segment's nodes.
 cv::Mat SegmentMask(const cv::Mat& nodes, int num_nodes, const CpmcSegment& segment) {
   std::vector<uint8_t> selected(num_nodes, 0);
@@ -202,9 +209,7 @@ void ExpectSameSegments(const std::vector<CpmcSegment>& a, const std::vector<Cpm
 
 TEST(CpmcTest, SuperpixelGraphRecoversTheBox) {
   const BoxScene scene = DrawBoxScene(320, 240, 7);
-  SuperpixelOptions sp;
-  sp.region_size = 8;
-  auto superpixels = ComputeSuperpixels(scene.rgb, scene.depth, scene.boundary, sp);
+  auto superpixels = SuperpixelsOf(scene);
   ASSERT_TRUE(superpixels.ok()) << superpixels.status().ToString();
   const CpmcInput input{scene.rgb, scene.depth, scene.boundary, superpixels->labels,
                         superpixels->count};
@@ -249,10 +254,8 @@ TEST(CpmcTest, PixelGraphRecoversTheBox) {
 
 TEST(CpmcTest, UniformFamilyGivesSegmentsToo) {
   const BoxScene scene = DrawBoxScene(160, 120, 3);
-  SuperpixelOptions sp;
-  sp.region_size = 8;
-  auto superpixels = ComputeSuperpixels(scene.rgb, scene.depth, scene.boundary, sp);
-  ASSERT_TRUE(superpixels.ok());
+  auto superpixels = SuperpixelsOf(scene);
+  ASSERT_TRUE(superpixels.ok()) << superpixels.status().ToString();
   const CpmcInput input{scene.rgb, scene.depth, scene.boundary, superpixels->labels,
                         superpixels->count};
   CpmcOptions options;
@@ -268,10 +271,8 @@ TEST(CpmcTest, UniformFamilyGivesSegmentsToo) {
 
 TEST(CpmcTest, SubframesAreLocalAndRecoverTheBox) {
   const BoxScene scene = DrawBoxScene(320, 240, 5);
-  SuperpixelOptions sp;
-  sp.region_size = 8;
-  auto superpixels = ComputeSuperpixels(scene.rgb, scene.depth, scene.boundary, sp);
-  ASSERT_TRUE(superpixels.ok());
+  auto superpixels = SuperpixelsOf(scene);
+  ASSERT_TRUE(superpixels.ok()) << superpixels.status().ToString();
   const CpmcInput input{scene.rgb, scene.depth, scene.boundary, superpixels->labels,
                         superpixels->count};
   CpmcOptions frame_only;
