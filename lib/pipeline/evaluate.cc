@@ -590,7 +590,20 @@ std::string ToJson(const ProposalEvaluation& e) {
                               {"worst", e.worst}};
   for (const auto* part : {&e.by_class, &e.by_size}) {
     nlohmann::ordered_json rows = nlohmann::ordered_json::array();
-    for (const auto& [name, b] : *part)
+    // Classes by name; sizes from small to large.
+    std::vector<std::pair<std::string, ProposalBreakdown>> ordered(part->begin(), part->end());
+    if (part == &e.by_size) {
+      auto rank = [](const std::string& bin) {
+        for (int i = 0; const double f : {0.001, 0.01, 0.04, 0.1}) {
+          if (ObjectSizeBin(f) == bin) return i;
+          ++i;
+        }
+        return 4;
+      };
+      std::stable_sort(ordered.begin(), ordered.end(),
+                       [&](const auto& a, const auto& b) { return rank(a.first) < rank(b.first); });
+    }
+    for (const auto& [name, b] : ordered)
       rows.push_back({{"name", name},
                       {"objects", b.objects},
                       {"region_recall_50", b.objects ? static_cast<double>(b.region_50) / b.objects : 0},
