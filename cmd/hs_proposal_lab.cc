@@ -272,11 +272,7 @@ Status Run(const hs::StageContext& context, const std::string& set, int every, i
   HS_ASSIGN_OR_RETURN(holiscene::SvmModel model, hs::TrainSvm(xs, features, ys, svm_options));
   HS_ASSIGN_OR_RETURN(hs::SvmPredictor predictor, hs::SvmPredictor::Create(model));
 
-  hs::NmsOptions nms;
-  nms.overlap = trial.candidates().overlap() == "region" ? hs::NmsOverlap::kRegionIoU
-                                                         : hs::NmsOverlap::kCuboidIoU3d;
-  nms.threshold = trial.candidates().nms_overlap();
-  nms.max_keep = trial.candidates().max_candidates();
+  HS_ASSIGN_OR_RETURN(const hs::NmsOptions nms, hs::CandidatesNmsOptions(trial.candidates()));
   std::vector<hs::RecallFrame> ranked(val.size()), suppressed(val.size());
   const std::vector<double> extra_nms = {0.3, 0.4, 0.6};
   std::vector<std::vector<hs::RecallFrame>> extra(extra_nms.size(), std::vector<hs::RecallFrame>(val.size()));

@@ -1114,12 +1114,7 @@ StatusOr<StageRunSummary> RunRankerStage(const StageContext& context) {
   return RunPerFrameStage(store, def, {}, nullptr, context.runner, {{"@model", &model}});
 }
 
-StatusOr<StageRunSummary> RunCandidatesStage(const StageContext& context) {
-  ArtifactStore& store = *context.store;
-  const holiscene::CandidatesConfig& config = context.experiment->candidates();
-  HS_ASSIGN_OR_RETURN(const StageDefinition def, CandidatesDefinition(context));
-  const StageKey& proposals = def.inputs[0];
-  const StageKey& ranker = def.inputs[1];
+StatusOr<NmsOptions> CandidatesNmsOptions(const holiscene::CandidatesConfig& config) {
   NmsOptions nms;
   if (config.overlap() == "region") nms.overlap = NmsOverlap::kRegionIoU;
   else if (config.overlap() == "iou3d") nms.overlap = NmsOverlap::kCuboidIoU3d;
@@ -1129,6 +1124,16 @@ StatusOr<StageRunSummary> RunCandidatesStage(const StageContext& context) {
   nms.threshold = config.nms_overlap();
   nms.max_keep = config.max_candidates();
   HS_RETURN_IF_ERROR(nms.Check().WithContext("candidates"));
+  return nms;
+}
+
+StatusOr<StageRunSummary> RunCandidatesStage(const StageContext& context) {
+  ArtifactStore& store = *context.store;
+  const holiscene::CandidatesConfig& config = context.experiment->candidates();
+  HS_ASSIGN_OR_RETURN(const StageDefinition def, CandidatesDefinition(context));
+  const StageKey& proposals = def.inputs[0];
+  const StageKey& ranker = def.inputs[1];
+  HS_ASSIGN_OR_RETURN(const NmsOptions nms, CandidatesNmsOptions(config));
   HS_ASSIGN_OR_RETURN(std::optional<StageRunSummary> hit, CacheHit(store, KeyOf(def)));
   if (hit) return *hit;
   HS_RETURN_IF_ERROR(RequireComplete(store, proposals));

@@ -48,6 +48,9 @@ StatusOr<StageKey> ProposalsStageKey(const StageContext& context);
 StatusOr<StageKey> RankerStageKey(const StageContext& context);
 StatusOr<StageKey> CandidatesStageKey(const StageContext& context);
 
+// The candidates stage's suppression from its config; InvalidArgument naming the field.
+StatusOr<NmsOptions> CandidatesNmsOptions(const holiscene::CandidatesConfig& config);
+
 // Each runs its stage (and none before it: the inputs must be complete); a cache hit when done.
 StatusOr<StageRunSummary> RunProposalsStage(const StageContext& context);
 StatusOr<StageRunSummary> RunRankerStage(const StageContext& context);
