@@ -42,16 +42,22 @@ DEB_PACKAGES := \
 
 all: build
 
-deps:
-	@missing=$$(for p in $(DEB_PACKAGES); do \
+# $(call install-debs,RULE,PACKAGES): installs the Debian packages not installed yet (apt-get as
+# root, else through sudo). The deps rules of mk/*.mk use it too.
+define install-debs
+	@missing=$$(for p in $(2); do \
 	    dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q '^install ok installed' || echo $$p; \
 	  done); \
 	if [ -n "$$missing" ]; then \
-	  echo "make deps: installing:" $$missing; \
+	  echo "make $(1): installing:" $$missing; \
 	  SUDO=$$( [ "$$(id -u)" -eq 0 ] || echo sudo ); \
 	  $$SUDO apt-get update -qq && \
 	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $$missing; \
 	fi
+endef
+
+deps:
+	$(call install-debs,deps,$(DEB_PACKAGES))
 
 $(BUILD_DIR)/CMakeCache.txt: | deps
 	cmake -S . -B $(BUILD_DIR) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE)
@@ -64,7 +70,7 @@ build: configure
 test: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS)
 
-bench: build
+bench: build bench-deps
 	bench/run.sh $(BUILD_DIR)
 
 # An experiment's rules, run by a sub-make (two stages at once unless -j says otherwise).
@@ -111,6 +117,10 @@ sunrgbd: build
 	@mkdir -p data && ln -sfn "$$(realpath "$(SUNRGBD_DIR)")" data/sunrgbd
 	@$(PAPER_MODELS)
 	@$(EXPERIMENT) EXP=sunrgbd SHOW= all
+
+# The pieces of their own: bench-deps (mk/bench.mk), fuzz (mk/fuzz.mk), test-asan (mk/asan.mk),
+# test-slurm (mk/slurm.mk).
+include $(wildcard mk/*.mk)
 
 EXP ?= demo
 status: build

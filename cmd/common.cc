@@ -21,6 +21,20 @@ void AddCommonFlags(CLI::App& app, CommonFlags* flags) {
   app.add_flag_callback("-q,--quiet", [flags] { flags->verbosity = 0; }, "warnings only");
 }
 
+void AddShardFlag(CLI::App& app, CommonFlags* flags) {
+  app.add_option("--shard", flags->shard,
+                 "I/N: compute only the frames dealt to shard I of N (by a hash of the frame's "
+                 "name), into a store of the shard's own; merge the shards with hs-cache merge");
+}
+
+int ReportShard(const std::string& program, const CommonFlags& flags, const Status& status) {
+  if (!flags.shard.empty() && status.IsUnavailable()) {
+    std::printf("%s: shard done: %s\n", program.c_str(), status.message().c_str());
+    return 0;
+  }
+  return Report(program, status);
+}
+
 int ExitCodeFor(const Status& status) {
   if (status.ok()) return 0;
   if (status.code() == StatusCode::kInvalidArgument) return 2;
@@ -51,6 +65,8 @@ StatusOr<std::unique_ptr<ExperimentSession>> OpenExperiment(const CLI::App& app,
   c.experiment_dir = dir.empty() ? "." : dir;
   c.runner = RunnerOptionsFrom(session->experiment);
   if (threads >= 0) c.runner.threads = threads;
+  if (!flags.shard.empty()) HS_RETURN_IF_ERROR(ParseShard(flags.shard, "--shard", &c.runner));
+  if (flags.check_shard) HS_RETURN_IF_ERROR(CheckStoreShard(*session->store, c.runner));
   return session;
 }
 

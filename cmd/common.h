@@ -15,13 +15,22 @@ struct CommonFlags {
   std::string cache;       // --cache DIR; empty = $HS_CACHE or ./cache
   int verbosity = 1;       // -v / -q
   double map_size_gib = 64;
+  std::string shard;        // --shard I/N (per-frame executables); empty = the whole run
+  bool check_shard = true;  // refuse a shard store unless --shard names its shard
 };
 
 // Adds --cache, --map-size, -v/--verbose and -q/--quiet to `app`.
 void AddCommonFlags(CLI::App& app, CommonFlags* flags);
 
+// Adds --shard I/N to a per-frame executable.
+void AddShardFlag(CLI::App& app, CommonFlags* flags);
+
 // Prints "PROGRAM: error: MESSAGE" and returns the exit code for the status (0 when OK).
 int Report(const std::string& program, const Status& status);
+// As Report, except that in a shard an Unavailable status (a step that learns from every
+// shard's frames, which runs after the merge) is where the shard's work ends: it is printed as
+// "PROGRAM: shard done: MESSAGE" on stdout and exits 0.
+int ReportShard(const std::string& program, const CommonFlags& flags, const Status& status);
 
 // Exit codes: 0 success, 1 failure of the work, 2 bad usage or config.
 int ExitCodeFor(const Status& status);

@@ -32,6 +32,9 @@ int main(int argc, char** argv) {
       "              (reads: dataset, layout, superpixels)\n"
       "  features    every unary of every candidate and ground-truth cuboid, and the scene's\n"
       "              (reads: descriptors, candidates, gt-cuboids, unary-models of hs-train-svm)\n"
+      "--shard I/N computes shard I's frames into a store of the shard's own, and stops where a\n"
+      "step learns from every frame (printing \"shard done\"); --learn-only, on the merged store,\n"
+      "runs that step (boundaries, proposals, descriptors) and stops before the per-frame work.\n"
       "Example:\n"
       "  hs-extract layout --experiment experiments/demo/experiment.pbtxt --cache cache",
       "hs-extract"};
@@ -43,6 +46,11 @@ int main(int argc, char** argv) {
   int threads = -1;
   app.add_option("--experiment", experiment_path, "experiment.pbtxt")->required();
   app.add_option("--threads", threads, "worker threads (default: runtime.threads, 0 = all cores)");
+  hs::cmd::AddShardFlag(app, &flags);
+  bool learn_only = false;
+  app.add_flag("--learn-only", learn_only,
+               "boundaries, proposals, descriptors: learn the stage's model on the training "
+               "frames and stop (no per-frame work)");
   auto* layout = app.add_subcommand("layout", "gravity, floor and walls per frame");
   auto* gt = app.add_subcommand("gt-cuboids", "ground-truth cuboids per frame");
   auto* boundaries = app.add_subcommand("boundaries", "boundary maps per frame");
@@ -56,6 +64,7 @@ int main(int argc, char** argv) {
 
   auto session = hs::cmd::OpenExperiment(app, flags, experiment_path, /*create=*/true, threads);
   if (!session.ok()) return hs::cmd::Report(kProgram, session.status());
+  (*session)->context.learn_only = learn_only;
   std::function<hs::StatusOr<hs::StageRunSummary>(const hs::StageContext&)> run;
   if (*layout) run = hs::RunLayoutStage;
   if (*gt) run = hs::RunGtCuboidsStage;
@@ -66,7 +75,7 @@ int main(int argc, char** argv) {
   if (*descriptors) run = hs::RunDescriptorStages;
   if (*features) run = hs::RunFeaturesStage;
   auto summary = run((*session)->context);
-  if (!summary.ok()) return hs::cmd::Report(kProgram, summary.status());
+  if (!summary.ok()) return hs::cmd::ReportShard(kProgram, flags, summary.status());
   hs::cmd::PrintStageSummary(*summary);
   return 0;
 }

@@ -9,9 +9,10 @@ int main(int argc, char** argv) {
   constexpr char kProgram[] = "hs-import";
   CLI::App app{
       "hs-import: read the frames an experiment's `dataset` section names into the store.\n"
-      "Reads: a folder of NAME-rgb.png + NAME-depth-mm.png (+ NAME-label*.png, intrinsics.txt).\n"
-      "Writes: dataset/<key>/<NAME> (holiscene.Frame) and dataset/<key>/@split.\n"
-      "Not built yet: the NYUv2 .mat and SUN RGB-D readers.\n"
+      "Reads: the NYUv2 labeled .mat with splits.mat, a SUN RGB-D folder, a synthetic set, or a\n"
+      "folder of NAME-rgb.png + NAME-depth-mm.png (+ NAME-label*.png, intrinsics.txt).\n"
+      "Writes: dataset/<key>/<NAME> (holiscene.Frame), dataset/<key>/@split and @labels.\n"
+      "--shard I/N imports only the frames dealt to shard I of N (see hs-extract --help).\n"
       "Example:\n"
       "  hs-import --experiment experiments/real-frames/experiment.pbtxt --cache cache",
       "hs-import"};
@@ -21,6 +22,7 @@ int main(int argc, char** argv) {
   int threads = -1;
   app.add_option("--experiment", experiment_path, "experiment.pbtxt")->required();
   app.add_option("--threads", threads, "worker threads (default: runtime.threads, 0 = all cores)");
+  hs::cmd::AddShardFlag(app, &flags);
   CLI11_PARSE(app, argc, argv);
   hs::InitLogging(flags.verbosity);
 

@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
   app.add_option("--index", indices, "score only these configurations, by 1-based index (--list)");
   bool list = false;
   app.add_flag("--list", list, "print the configurations' names, one a line, in index order");
+  hs::cmd::AddShardFlag(app, &flags);
   CLI11_PARSE(app, argc, argv);
   hs::InitLogging(flags.verbosity);
 

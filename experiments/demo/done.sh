@@ -10,5 +10,5 @@ echo "ground-truth cuboids, boundaries, proposals, their ranker and candidates, 
 echo "(superpixels, kernel and scene descriptors, hs-train-svm, features), the CRF (hs-train-crf,"
 echo "hs-score), the evaluations (hs-eval: layout, gt-fit, boundaries, proposals, recall,"
 echo "unaries, table1, learning, detect, per-class, ap; stored in the store), hs-show and"
-echo "hs-report, each stage a make rule (experiments/experiment.mk)."
-echo "Not built yet: sharded runs across machines (--shard, hs-cache merge, Slurm)."
+echo "hs-report, each stage a make rule (experiments/experiment.mk); runs split across machines"
+echo "(--shard I/N, hs-cache merge / export / import / diff / gc, experiments/slurm for Slurm)."

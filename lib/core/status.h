@@ -22,6 +22,9 @@ enum class StatusCode {
   kIOError = 4,             // the operating system refused a read or write
   kFailedPrecondition = 5,  // the world is not in the state the call needs (store full, locked)
   kInternal = 6,            // a bug or an unexpected library error
+  // The step needs what only a later step provides: in a shard (--shard I/N), a step that
+  // learns from every frame waits for the merge. Not a failure of the shard's own work.
+  kUnavailable = 7,
 };
 
 std::string_view StatusCodeName(StatusCode code);
@@ -40,6 +43,7 @@ class [[nodiscard]] Status {
     return {StatusCode::kFailedPrecondition, std::move(m)};
   }
   static Status Internal(std::string m) { return {StatusCode::kInternal, std::move(m)}; }
+  static Status Unavailable(std::string m) { return {StatusCode::kUnavailable, std::move(m)}; }
 
   bool ok() const { return code_ == StatusCode::kOk; }
   StatusCode code() const { return code_; }
@@ -48,6 +52,7 @@ class [[nodiscard]] Status {
   bool IsNotFound() const { return code_ == StatusCode::kNotFound; }
   bool IsCorruption() const { return code_ == StatusCode::kCorruption; }
   bool IsInvalidArgument() const { return code_ == StatusCode::kInvalidArgument; }
+  bool IsUnavailable() const { return code_ == StatusCode::kUnavailable; }
 
   // "Corruption: cache: key 'x': checksum mismatch", or "OK".
   std::string ToString() const;

@@ -244,6 +244,9 @@ Status LearnBoundaryModel(const StageContext& context, const GpbOptions& options
   ArtifactStore& store = *context.store;
   const holiscene::BoundaryConfig& config = ConfigOf(context);
   const uint64_t seed = context.experiment->seed();
+  HS_ASSIGN_OR_RETURN(const StageKey model_key, ModelKey(context));
+  HS_ASSIGN_OR_RETURN(std::optional<StageRunSummary> model_hit, CacheHit(store, model_key));
+  if (model_hit) return Status::OK();
   // 1. Samples.
   HS_ASSIGN_OR_RETURN(std::vector<std::string> train, TrainingFrames(context));
   HS_ASSIGN_OR_RETURN(const StageDefinition samples_def, SamplesDefinition(context));
@@ -287,6 +290,8 @@ Status LearnBoundaryModel(const StageContext& context, const GpbOptions& options
       },
       context.runner));
   (void)samples_run;
+  HS_RETURN_IF_ERROR(
+      RequireWholeStore(context.runner, "boundary-model", "hs-extract boundaries --learn-only"));
 
   // 2. The model, from every sample (in the order of the training frames).
   const StageKey samples_key = KeyOf(samples_def);
@@ -369,6 +374,7 @@ StatusOr<StageRunSummary> RunBoundaryStages(const StageContext& context) {
     HS_RETURN_IF_ERROR(LearnBoundaryModel(context, options, dataset));
     HS_RETURN_IF_ERROR(store.Get(model_key.ItemKey("@model"), &stored));
   }
+  if (context.learn_only) return LearnedModelSummary(store, model_key);
   auto weights_of = [](const holiscene::BoundaryCueWeights& w) {
     return std::vector<double>(w.weights().begin(), w.weights().end());
   };

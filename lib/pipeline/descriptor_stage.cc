@@ -132,6 +132,8 @@ StatusOr<StageRunSummary> RunDescriptorStages(const StageContext& context) {
   HS_RETURN_IF_ERROR(kdes_options.Check().WithContext("descriptors"));
   holiscene::KernelDescriptorModel model;
   if (auto m = ReadManifest(store, model_key); !(m.ok() && m->complete())) {
+    HS_RETURN_IF_ERROR(RequireWholeStore(context.runner, "descriptor-model",
+                                         "hs-extract descriptors --learn-only"));
     if (!config.model_from().empty()) {
       HS_RETURN_IF_ERROR(store.Get(model_def.inputs[0].ItemKey("@model"), &model));
     } else {
@@ -170,6 +172,7 @@ StatusOr<StageRunSummary> RunDescriptorStages(const StageContext& context) {
     HS_RETURN_IF_ERROR(store.Get(model_key.ItemKey("@model"), &model));
   }
   HS_RETURN_IF_ERROR(ValidateKdesModel(model).WithContext(model_key.ItemKey("@model")));
+  if (context.learn_only) return LearnedModelSummary(store, model_key);
 
   // 2. Per frame.
   const StageKey& dataset = def.inputs[0];

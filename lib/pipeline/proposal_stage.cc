@@ -811,6 +811,8 @@ StatusOr<std::optional<holiscene::PrerankModel>> EnsurePrerankModel(const StageC
           return std::unique_ptr<google::protobuf::Message>(std::move(out));
         },
         context.runner, {{"@features", &names}}).status());
+    HS_RETURN_IF_ERROR(RequireWholeStore(context.runner, "prerank-model",
+                                         "hs-extract proposals --learn-only"));
     const StageKey samples_key = KeyOf(samples_def);
     std::vector<float> x, y;
     std::vector<size_t> frame_start;
@@ -883,6 +885,10 @@ StatusOr<StageRunSummary> RunProposalsStage(const StageContext& context) {
   if (hit) return *hit;
   HS_ASSIGN_OR_RETURN(const std::optional<holiscene::PrerankModel> prerank,
                       EnsurePrerankModel(context));
+  if (context.learn_only) {
+    HS_ASSIGN_OR_RETURN(std::optional<StageKey> prerank_key, PrerankModelKey(context));
+    return LearnedModelSummary(store, prerank_key ? *prerank_key : KeyOf(def));
+  }
   ProposalOptions proposal_options;
   if (prerank) proposal_options.prerank = &*prerank;
   for (const StageKey& key : def.inputs) HS_RETURN_IF_ERROR(RequireComplete(store, key));

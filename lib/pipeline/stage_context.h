@@ -15,6 +15,10 @@ struct StageContext {
   // Relative paths in the experiment are relative to this directory (the experiment file's).
   std::string experiment_dir = ".";
   RunnerOptions runner;
+  // Stages that learn a model on training frames before their per-frame work (boundaries,
+  // proposals, descriptors) stop once the model is stored (hs-extract --learn-only: the step a
+  // sharded run does on the merged store between two arrays of shards). Default false.
+  bool learn_only = false;
 };
 
 // The experiment's root seed as a stage input: stages whose results depend on it (textons,

@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "lib/core/hash.h"
 #include "lib/core/thread_pool.h"
 
 #ifndef HS_VERSION
@@ -70,6 +71,89 @@ class BoundedQueue {
 
 }  // namespace
 
+int ShardOfItem(std::string_view item, int count) {
+  if (count <= 1) return 0;
+  return static_cast<int>(HashBytes64(item) % static_cast<uint64_t>(count));
+}
+
+Status ParseShard(std::string_view text, std::string_view flag, RunnerOptions* options) {
+  const size_t slash = text.find('/');
+  int index = -1, count = 0;
+  bool ok = slash != std::string_view::npos && slash > 0 && slash + 1 < text.size();
+  if (ok) {
+    try {
+      size_t used = 0;
+      const std::string a(text.substr(0, slash)), b(text.substr(slash + 1));
+      index = std::stoi(a, &used);
+      ok = used == a.size();
+      count = std::stoi(b, &used);
+      ok = ok && used == b.size();
+    } catch (const std::exception&) {
+      ok = false;
+    }
+  }
+  if (!ok || count < 1 || index < 0 || index >= count || count > 100000)
+    return Status::InvalidArgument(fmt::format(
+        "{} '{}': expected I/N with 0 <= I < N (e.g. 0/4 for the first of 4 shards)", flag, text));
+  options->shard_index = index;
+  options->shard_count = count;
+  return Status::OK();
+}
+
+Status RequireWholeStore(const RunnerOptions& options, std::string_view step,
+                         std::string_view how) {
+  if (options.shard_count <= 1) return Status::OK();
+  return Status::Unavailable(fmt::format(
+      "shard {}/{}: {} learns from every shard's frames: merge the shards (hs-cache merge), "
+      "then run `{}` on the merged store",
+      options.shard_index, options.shard_count, step, how));
+}
+
+StatusOr<std::pair<int, int>> StoreShard(ArtifactStore& store) {
+  holiscene::Manifest marker;
+  const Status s = store.Get(kStoreShardKey, &marker);
+  if (s.IsNotFound()) return std::pair<int, int>{0, 1};
+  HS_RETURN_IF_ERROR(s);
+  return std::pair<int, int>{marker.shard_index(), marker.shard_count()};
+}
+
+Status MarkStoreShard(ArtifactStore& store, int index, int count) {
+  holiscene::Manifest marker;
+  marker.set_stage("store-shard");
+  marker.set_shard_index(index);
+  marker.set_shard_count(count);
+  return store.Put(kStoreShardKey, marker);
+}
+
+Status CheckStoreShard(ArtifactStore& store, const RunnerOptions& options) {
+  HS_ASSIGN_OR_RETURN(const auto shard, StoreShard(store));
+  const auto [index, count] = shard;
+  if (index == options.shard_index && count == options.shard_count) return Status::OK();
+  if (count > 1)
+    return Status::FailedPrecondition(fmt::format(
+        "{}: this store holds shard {}/{} of a run: {}; merge the shards (hs-cache merge) for "
+        "a whole store", store.dir(), index, count,
+        options.shard_count > 1 ? fmt::format("it cannot take shard {}/{}", options.shard_index,
+                                              options.shard_count)
+                                : std::string("run its stages with --shard ") +
+                                      std::to_string(index) + "/" + std::to_string(count)));
+  // A whole store: a shard may start in it only while it is empty.
+  bool empty = true;
+  {
+    HS_ASSIGN_OR_RETURN(auto txn, store.env().BeginRead());
+    HS_ASSIGN_OR_RETURN(auto cursor, txn->OpenCursor());
+    HS_RETURN_IF_ERROR(cursor->SeekToFirst());
+    empty = !cursor->Valid();
+  }
+  if (!empty)
+    return Status::FailedPrecondition(fmt::format(
+        "{}: --shard {}/{}: the store holds a whole run's stages; a shard writes into a store of "
+        "its own (an empty directory, or one filled by `hs-cache import --shard`)",
+        store.dir(), options.shard_index, options.shard_count));
+  if (store.env().read_only()) return Status::OK();
+  return MarkStoreShard(store, options.shard_index, options.shard_count);
+}
+
 StageKey KeyOf(const StageDefinition& def, std::string* canonical_text) {
   return ComputeStageKey(def.stage, def.code_version, *def.config, def.inputs, canonical_text);
 }
@@ -118,8 +202,16 @@ StatusOr<std::optional<StageRunSummary>> CacheHit(ArtifactStore& store, const St
   return std::optional<StageRunSummary>(HitSummary(key, manifest));
 }
 
+StatusOr<StageRunSummary> LearnedModelSummary(ArtifactStore& store, const StageKey& key) {
+  HS_ASSIGN_OR_RETURN(std::optional<StageRunSummary> hit, CacheHit(store, key));
+  if (hit) return *hit;
+  StageRunSummary summary;
+  summary.key = key;
+  return summary;
+}
+
 StatusOr<StageRunSummary> RunPerFrameStage(ArtifactStore& store, const StageDefinition& def,
-                                           const std::vector<std::string>& items,
+                                           const std::vector<std::string>& all_items,
                                            const ComputeFn& compute,
                                            const RunnerOptions& options,
                                            const std::vector<StageLevelItem>& stage_items) {
@@ -129,7 +221,7 @@ StatusOr<StageRunSummary> RunPerFrameStage(ArtifactStore& store, const StageDefi
     return Status::InvalidArgument(fmt::format("stage {}: no config section given", def.stage));
   {
     std::unordered_set<std::string> seen;
-    for (const std::string& item : items) {
+    for (const std::string& item : all_items) {
       HS_RETURN_IF_ERROR(ValidateItemName(item).WithContext("stage " + def.stage));
       if (IsStageLevelItem(item))
         return Status::InvalidArgument(
@@ -167,6 +259,14 @@ StatusOr<StageRunSummary> RunPerFrameStage(ArtifactStore& store, const StageDefi
       return true;
     }));
   }
+  // A stage of stage-level values alone (a model) learns from every frame: not in a shard.
+  if (all_items.empty() && !stage_items.empty())
+    HS_RETURN_IF_ERROR(RequireWholeStore(options, def.stage, "the stage's command"));
+  // A shard's items: the ones dealt to it (every item outside a shard).
+  std::vector<std::string> shard_items;
+  for (const std::string& item : all_items)
+    if (InShard(item, options)) shard_items.push_back(item);
+  const std::vector<std::string>& items = shard_items;
   std::vector<std::string> pending;
   for (const std::string& item : items)
     if (!done.count(item)) pending.push_back(item);
@@ -183,6 +283,10 @@ StatusOr<StageRunSummary> RunPerFrameStage(ArtifactStore& store, const StageDefi
     for (const StageKey& in : def.inputs) manifest.add_input_keys(in.ToString());
   }
   manifest.set_items_expected(static_cast<int64_t>(items.size()));
+  if (options.shard_count > 1) {
+    manifest.set_shard_index(options.shard_index);
+    manifest.set_shard_count(options.shard_count);
+  }
   manifest.set_tool_version(HS_VERSION);
   manifest.set_runs(manifest.runs() + 1);
   const double previous_seconds = manifest.wall_seconds();

@@ -14,6 +14,8 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <string_view>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -43,7 +45,38 @@ struct RunnerOptions {
   int64_t batch_bytes = int64_t{64} << 20;
   // How progress is shown. Default: a line on a terminal, log lines otherwise.
   Progress::Mode progress = Progress::Mode::kAuto;
+  // A shard of the frames (--shard I/N): a per-frame stage computes only the items InShard
+  // deals to shard_index, and its manifest says complete when those are. Default 0 of 1 (all).
+  int shard_index = 0;
+  int shard_count = 1;
 };
+
+// The shard an item belongs to among `count`: XXH3-64 of its name, modulo count. A function of
+// the name alone, so a frame is in the same shard whichever list (all frames, the training
+// frames, a seeded subset) it is dealt from.
+int ShardOfItem(std::string_view item, int count);
+inline bool InShard(std::string_view item, const RunnerOptions& o) {
+  return o.shard_count <= 1 || ShardOfItem(item, o.shard_count) == o.shard_index;
+}
+// Parses "I/N" (0 <= I < N, N >= 1); InvalidArgument naming `flag` otherwise.
+Status ParseShard(std::string_view text, std::string_view flag, RunnerOptions* options);
+
+// OK outside a shard; in one, Unavailable saying that `step` learns from every shard's frames
+// and runs on the merged store (`how`: the command that runs it there).
+Status RequireWholeStore(const RunnerOptions& options, std::string_view step,
+                         std::string_view how);
+
+// A store made for one shard carries a marker ("store-shard/0.../@shard", a Manifest with the
+// shard fields); every run on it must name the same shard, and a merge skips the marker.
+inline constexpr std::string_view kStoreShardKey =
+    "store-shard/00000000000000000000000000000000/@shard";
+// OK when the store's marker (none = the whole store) agrees with `options`' shard. A sharded
+// run on an unmarked store marks it, when the store holds no stage yet; a store with stages
+// and no marker is a whole store, and a shard may not write into it.
+Status CheckStoreShard(ArtifactStore& store, const RunnerOptions& options);
+// The marker of the store: {0, 1} for a whole store.
+StatusOr<std::pair<int, int>> StoreShard(ArtifactStore& store);
+Status MarkStoreShard(ArtifactStore& store, int index, int count);
 
 struct StageRunSummary {
   StageKey key;
@@ -80,5 +113,9 @@ Status RequireComplete(ArtifactStore& store, const StageKey& key);
 // read from its manifest alone; nullopt when the stage has not run or is incomplete. Stage
 // functions call it first, so that a cache hit reads no input, model or item list.
 StatusOr<std::optional<StageRunSummary>> CacheHit(ArtifactStore& store, const StageKey& key);
+
+// The summary of a learned step that has just been stored (or was there): its cache-hit
+// summary, or computed = 0 when the stage has no manifest (a stage without a model).
+StatusOr<StageRunSummary> LearnedModelSummary(ArtifactStore& store, const StageKey& key);
 
 }  // namespace hs
