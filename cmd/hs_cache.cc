@@ -320,9 +320,11 @@ int main(int argc, char** argv) {
     return Status(app, flags, experiment);
   }
 
-  // Inspecting never makes an empty store; an import may start one.
+  // Inspecting never makes an empty store, and reads a store it may not write (another
+  // user's, a read-only mount); an import may start one.
+  const bool writes = *imp || *gc || *rm;
   auto store = OpenStore(hs::ResolveCacheDir(flags.cache), flags, /*create=*/bool(*imp),
-                         /*read_only=*/false);
+                         /*read_only=*/!writes);
   if (!store.ok()) return hs::cmd::Report(kProgram, store.status());
   if (*exp) return Export(**store, prefixes, to, skip_in);
   if (*imp) return Import(**store, paths, shard);

@@ -25,6 +25,12 @@ Status ParseEnvelope(std::string_view bytes, std::string_view key, holiscene::En
   if (!env->ParseFromArray(bytes.data(), static_cast<int>(bytes.size())))
     return Status::Corruption(fmt::format("key '{}': value is not an envelope ({} bytes)", key,
                                           bytes.size()));
+  // Newer first: a later layout may checksum differently, so nothing else can be checked.
+  if (env->format_version() > kEnvelopeVersion)
+    return Status::FailedPrecondition(fmt::format(
+        "key '{}': written by a newer holiscene (envelope format version {}, this build reads "
+        "up to {}): use a newer build with this store", key, env->format_version(),
+        kEnvelopeVersion));
   if (env->format_version() != kEnvelopeVersion)
     return Status::Corruption(fmt::format("key '{}': envelope version {} (this build reads {})",
                                           key, env->format_version(), kEnvelopeVersion));

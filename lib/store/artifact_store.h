@@ -2,7 +2,9 @@
 //
 // Writing wraps a message in an Envelope (schema name, format version, payload length, XXH3-64
 // checksum). Reading checks all four before the caller sees anything: a value whose checksum,
-// schema or length is wrong is Corruption naming the key, never handed back. Keys are
+// schema or length is wrong is Corruption naming the key, never handed back; a value whose
+// envelope is of a newer format than kEnvelopeVersion is FailedPrecondition naming the key and
+// saying the store is newer than this build (it is not damaged, and nothing overwrites it). Keys are
 // "<stage>/<32 hex>/<item>" (see stage_key.h). Thread-safety: as Environment; the store object
 // may be shared by threads, each using its own transactions.
 #pragma once

@@ -2,6 +2,7 @@
 
 #include <lmdb.h>
 #include <sys/stat.h>
+#include <sys/statvfs.h>
 
 #include <cerrno>
 #include <filesystem>
@@ -26,6 +27,17 @@ std::string_view FromVal(const MDB_val& v) {
   return std::string_view(static_cast<const char*>(v.mv_data), v.mv_size);
 }
 
+// LMDB turns a short write (the disk filled up part-way through a page run) into EIO: with
+// almost nothing left free on the store's file system, that EIO is the disk being full.
+constexpr uint64_t kNearlyFullBytes = uint64_t{1} << 20;
+int DiskFullAsEnospc(int rc, const std::string& dir) {
+  if (rc != EIO) return rc;
+  struct statvfs fs;
+  if (statvfs(dir.c_str(), &fs) != 0) return rc;
+  const uint64_t free_bytes = static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize;
+  return free_bytes < kNearlyFullBytes ? ENOSPC : rc;
+}
+
 }  // namespace
 
 Status LmdbStatus(int rc, std::string_view context) {
@@ -38,12 +50,14 @@ Status LmdbStatus(int rc, std::string_view context) {
     case MDB_CORRUPTED:
     case MDB_PAGE_NOTFOUND:
     case MDB_INVALID:
+      return Status::Corruption(what + " (the store is damaged: restore it from a copy, or move "
+                                       "it aside and rerun the stages)");
     case MDB_VERSION_MISMATCH:
-      return Status::Corruption(what);
+      return Status::Corruption(what + " (the store was written by another LMDB version)");
     case MDB_MAP_FULL:
       return Status::FailedPrecondition(
-          what + " (the store's map size is too small: raise it with --map-size or "
-                 "store { map_size_gib } )");
+          what + " (the store's map size is too small: rerun with a larger --map-size GIB or "
+                 "the experiment's store { map_size_gib }; what was committed is kept)");
     case MDB_READERS_FULL:
     case MDB_TXN_FULL:
     case MDB_MAP_RESIZED:
@@ -55,11 +69,13 @@ Status LmdbStatus(int rc, std::string_view context) {
     case MDB_BAD_VALSIZE:
     case EINVAL:
       return Status::InvalidArgument(what);
+    case ENOSPC:
+      return Status::IOError(what + " (the disk holding the store is full: free space there, "
+                                    "then rerun; what was committed is kept)");
     case EACCES:
     case EPERM:
-    case ENOSPC:
-    case EIO:
     case EROFS:
+    case EIO:
     case ENOMEM:
       return Status::IOError(what);
     default:
@@ -103,27 +119,85 @@ StatusOr<std::unique_ptr<Environment>> Environment::Open(const std::string& dir_
   };
 
   MDB_env* env = nullptr;
-  int rc = mdb_env_create(&env);
-  if (rc != MDB_SUCCESS) {
-    unregister();
-    return LmdbStatus(rc, dir);
-  }
   auto fail = [&](int code, std::string_view what) -> Status {
-    mdb_env_close(env);
+    if (env != nullptr) mdb_env_close(env);
     unregister();
     return LmdbStatus(code, fmt::format("{}: {}", dir, what));
   };
-  if ((rc = mdb_env_set_mapsize(env, options.map_size)) != MDB_SUCCESS)
-    return fail(rc, "set map size");
-  if ((rc = mdb_env_set_maxreaders(env, options.max_readers)) != MDB_SUCCESS)
-    return fail(rc, "set max readers");
+  // One attempt at opening; on failure `env` is closed (LMDB requires it) and null.
+  const char* step = "open";
+  auto try_open = [&](unsigned flags) -> int {
+    int code = mdb_env_create(&env);
+    if (code != MDB_SUCCESS) {
+      env = nullptr;
+      step = "create";
+      return code;
+    }
+    if ((code = mdb_env_set_mapsize(env, options.map_size)) != MDB_SUCCESS) step = "set map size";
+    else if ((code = mdb_env_set_maxreaders(env, options.max_readers)) != MDB_SUCCESS)
+      step = "set max readers";
+    else if ((code = mdb_env_open(env, dir.c_str(), flags, 0644)) != MDB_SUCCESS) step = "open";
+    if (code != MDB_SUCCESS) {
+      mdb_env_close(env);
+      env = nullptr;
+    }
+    return code;
+  };
+  // LMDB reads an empty data file opened read-only as a bad descriptor, not as a store.
+  if (options.read_only && fs::exists(fs::path(dir) / "data.mdb", ec) &&
+      fs::file_size(fs::path(dir) / "data.mdb", ec) == 0 && !ec) {
+    unregister();
+    return Status::Corruption(fmt::format(
+        "{}: data.mdb is empty (never written, or truncated): nothing to read; rerun the stages "
+        "into it, or restore it from a copy", dir));
+  }
   unsigned flags = MDB_NOTLS | MDB_NORDAHEAD;
   if (options.read_only) flags |= MDB_RDONLY;
   if (!options.durable) flags |= MDB_NOSYNC;
-  if ((rc = mdb_env_open(env, dir.c_str(), flags, 0644)) != MDB_SUCCESS) return fail(rc, "open");
+  int rc = try_open(flags);
+  const bool denied = rc == EACCES || rc == EPERM || rc == EROFS;
+  bool lockless = false;
+  if (denied && options.read_only) {
+    // A store this process may read but not write (another user's, a read-only mount): LMDB
+    // cannot take a reader slot in lock.mdb, so read without the lock file. Safe while no one
+    // writes; a writer running meanwhile could change pages under a long read.
+    rc = try_open(flags | MDB_NOLOCK);
+    lockless = rc == MDB_SUCCESS;
+  } else if (denied) {
+    unregister();
+    return Status::IOError(fmt::format(
+        "{}: cannot open the store for writing ({}): it is read-only for this process; fix "
+        "its permissions to run stages (tools that only read can still open it)",
+        dir, mdb_strerror(rc)));
+  }
+  if (rc == ENOENT && options.read_only && fs::exists(fs::path(dir) / "data.mdb", ec)) {
+    unregister();
+    return Status::Corruption(fmt::format(
+        "{}: data.mdb is empty (never written, or truncated): nothing to read; rerun the stages "
+        "into it, or restore it from a copy", dir));
+  }
+  if (rc != MDB_SUCCESS) return fail(rc, step);
+  // A data file shorter than its own pages (truncated by a full disk, a bad copy) would fault
+  // the process on the first read of a missing page: refuse it instead.
+  {
+    MDB_envinfo info;
+    MDB_stat stat;
+    if ((rc = mdb_env_info(env, &info)) != MDB_SUCCESS) return fail(rc, "info");
+    if ((rc = mdb_env_stat(env, &stat)) != MDB_SUCCESS) return fail(rc, "stat");
+    const uint64_t needed = static_cast<uint64_t>(info.me_last_pgno + 1) * stat.ms_psize;
+    const fs::path data = fs::path(dir) / "data.mdb";
+    const uint64_t have = fs::file_size(data, ec);
+    if (!ec && have < needed) {
+      mdb_env_close(env);
+      unregister();
+      return Status::Corruption(fmt::format(
+          "{}: truncated ({} bytes, its pages need {}): the store is damaged; restore it from "
+          "a copy, or move it aside and rerun the stages", data.string(), have, needed));
+    }
+  }
   // Reader slots left by processes that were killed would otherwise pin old pages forever.
   int dead = 0;
-  mdb_reader_check(env, &dead);
+  if (!lockless) mdb_reader_check(env, &dead);
 
   MDB_txn* txn = nullptr;
   if ((rc = mdb_txn_begin(env, nullptr, options.read_only ? MDB_RDONLY : 0, &txn)) != MDB_SUCCESS)
@@ -198,7 +272,8 @@ void Transaction::Abort() {
 Status Transaction::Put(std::string_view key, std::string_view value) {
   if (txn_ == nullptr) return Status::FailedPrecondition(fmt::format("{}: transaction ended", dir_));
   MDB_val k = ToVal(key), v = ToVal(value);
-  return LmdbStatus(mdb_put(txn_, dbi_, &k, &v, 0), fmt::format("{}: put '{}'", dir_, key));
+  return LmdbStatus(DiskFullAsEnospc(mdb_put(txn_, dbi_, &k, &v, 0), dir_),
+                    fmt::format("{}: put '{}'", dir_, key));
 }
 
 Status Transaction::Get(std::string_view key, std::string_view* value) {
@@ -221,7 +296,7 @@ Status Transaction::Delete(std::string_view key) {
 
 Status Transaction::Commit() {
   if (txn_ == nullptr) return Status::FailedPrecondition(fmt::format("{}: transaction ended", dir_));
-  const int rc = mdb_txn_commit(txn_);
+  const int rc = DiskFullAsEnospc(mdb_txn_commit(txn_), dir_);
   txn_ = nullptr;  // committed or failed, LMDB has freed it either way
   return LmdbStatus(rc, fmt::format("{}: commit", dir_));
 }

@@ -30,7 +30,9 @@ struct EnvironmentOptions {
   // Size of the memory map in bytes: the most the store can ever hold. The file is sparse, so a
   // large map costs no disk until used. Default 64 GiB.
   uint64_t map_size = uint64_t{64} << 30;
-  // Open for reading only (no lock file writes beyond reader slots). Default false.
+  // Open for reading only (no lock file writes beyond reader slots). A store this process may
+  // not write (another user's, a read-only mount) is then read without the lock file. Opening
+  // such a store for writing is IOError saying it is read-only. Default false.
   bool read_only = false;
   // Create the directory if missing. Default true.
   bool create = true;
@@ -56,6 +58,8 @@ class Transaction;
 
 class Environment {
  public:
+  // A data.mdb shorter than its own pages (truncated) or not an LMDB file is Corruption naming
+  // it, refused before anything reads it.
   static StatusOr<std::unique_ptr<Environment>> Open(const std::string& dir,
                                                       const EnvironmentOptions& options);
   ~Environment();
@@ -91,6 +95,8 @@ class Transaction {
   Status Get(std::string_view key, std::string_view* value);
   // NotFound when absent.
   Status Delete(std::string_view key);
+  // A full disk is IOError "No space left on device" saying so, also when LMDB saw it as a
+  // short write (EIO) and the store's file system has under 1 MiB free.
   Status Commit();
   void Abort();
 

@@ -25,6 +25,7 @@ namespace {
 struct Encoded {
   std::string item;
   std::string bytes;
+  bool already = false;  // another run committed the item meanwhile: nothing to write
 };
 
 // Hand-over from the workers to the writer; bounded so fast workers cannot outrun the disk.
@@ -292,22 +293,49 @@ StatusOr<StageRunSummary> RunPerFrameStage(ArtifactStore& store, const StageDefi
   const double previous_seconds = manifest.wall_seconds();
   int64_t items_done = summary.skipped;
 
+  // The manifest as this run last wrote it. Another run of the same stage may commit into the
+  // store meanwhile (two makes sharing a store): when the stored manifest is not ours, the
+  // items stored are counted, and a manifest that says complete is never written back as
+  // incomplete.
+  std::string last_manifest;
   auto commit_batch = [&](std::vector<Encoded>& batch) -> Status {
     HS_ASSIGN_OR_RETURN(auto txn, store.env().BeginWrite());
-    for (const Encoded& e : batch) HS_RETURN_IF_ERROR(txn->Put(key.ItemKey(e.item), e.bytes));
-    items_done += static_cast<int64_t>(batch.size());
-    manifest.set_items_done(items_done);
-    const bool complete = items_done == static_cast<int64_t>(items.size());
-    if (complete)
+    for (const Encoded& e : batch)
+      if (!e.already) HS_RETURN_IF_ERROR(txn->Put(key.ItemKey(e.item), e.bytes));
+    bool other_complete = false;
+    std::string_view stored;
+    const Status got = txn->Get(key.ManifestKey(), &stored);
+    if (!got.ok() && !got.IsNotFound()) return got;
+    if (got.ok() && stored != last_manifest) {
+      holiscene::Manifest theirs;
+      HS_RETURN_IF_ERROR(DecodeEnvelope(stored, key.ManifestKey(), &theirs));
+      other_complete = theirs.complete();
+      int64_t stored_items = 0;
+      const std::string prefix = key.Prefix();
+      HS_RETURN_IF_ERROR(ScanPrefix(*txn, prefix, [&](std::string_view k, std::string_view) {
+        if (!IsStageLevelItem(k.substr(prefix.size()))) ++stored_items;
+        return true;
+      }));
+      items_done = stored_items;
+    } else {
+      items_done += static_cast<int64_t>(batch.size());
+    }
+    const bool complete = other_complete || items_done >= static_cast<int64_t>(items.size());
+    if (complete) {
+      items_done = std::max(items_done, static_cast<int64_t>(items.size()));
       for (const StageLevelItem& extra : stage_items)
         HS_RETURN_IF_ERROR(PutMessage(*txn, key.ItemKey(extra.item), *extra.message));
+    }
+    manifest.set_items_done(items_done);
     manifest.set_complete(complete);
     manifest.set_wall_seconds(
         previous_seconds +
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     manifest.set_updated_unix(static_cast<int64_t>(std::time(nullptr)));
-    HS_RETURN_IF_ERROR(PutMessage(*txn, key.ManifestKey(), manifest));
+    HS_ASSIGN_OR_RETURN(std::string bytes, EncodeEnvelope(manifest));
+    HS_RETURN_IF_ERROR(txn->Put(key.ManifestKey(), bytes));
     HS_RETURN_IF_ERROR(txn->Commit());
+    last_manifest = std::move(bytes);
     batch.clear();
     return Status::OK();
   };
@@ -326,6 +354,17 @@ StatusOr<StageRunSummary> RunPerFrameStage(ArtifactStore& store, const StageDefi
           if (writer_failed.load())
             return Status::FailedPrecondition("stopped: the writer failed");
           const std::string& item = pending[i];
+          // Committed by another run of the stage since this one started: not computed again.
+          {
+            HS_ASSIGN_OR_RETURN(auto txn, store.env().BeginRead());
+            std::string_view existing;
+            const Status got = txn->Get(key.ItemKey(item), &existing);
+            if (got.ok()) {
+              queue.Push({item, std::string(), true});
+              return Status::OK();
+            }
+            if (!got.IsNotFound()) return got;
+          }
           auto message = compute(item);
           if (!message.ok())
             return message.status().WithContext(fmt::format("stage {}, item {}", def.stage, item));
@@ -345,9 +384,10 @@ StatusOr<StageRunSummary> RunPerFrameStage(ArtifactStore& store, const StageDefi
   while (queue.Pop(&e)) {
     if (!writer_status.ok()) continue;
     bytes_in_batch += static_cast<int64_t>(e.bytes.size());
-    batch.push_back(std::move(e));
     progress.Advance(1);
-    summary.computed++;
+    if (e.already) summary.skipped++;
+    else summary.computed++;
+    batch.push_back(std::move(e));
     if (static_cast<int>(batch.size()) >= batch_items || bytes_in_batch >= batch_bytes) {
       writer_status = commit_batch(batch);
       writer_failed.store(!writer_status.ok());
