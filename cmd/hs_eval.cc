@@ -339,7 +339,7 @@ int main(int argc, char** argv) {
         continue;
       }
       std::printf("%s: %s (%s)\n", m->key.ToString().c_str(),
-                  m->computed ? fmt::format("evaluated in {:.2f} s", m->metrics.seconds()).c_str()
+                  m->computed ? fmt::format("evaluated in {:.2f} s", m->seconds).c_str()
                               : "stored", name.c_str());
     }
     return failed > 0 ? 1 : 0;

@@ -74,8 +74,16 @@ int main(int argc, char** argv) {
   if (*superpixels) run = hs::RunSuperpixelsStage;
   if (*descriptors) run = hs::RunDescriptorStages;
   if (*features) run = hs::RunFeaturesStage;
+  if (learn_only && !(*boundaries || *proposals || *descriptors))
+    return hs::cmd::Report(kProgram, hs::Status::InvalidArgument(
+        "--learn-only: only boundaries, proposals and descriptors learn a model in hs-extract"));
   auto summary = run((*session)->context);
   if (!summary.ok()) return hs::cmd::ReportShard(kProgram, flags, summary.status());
+  if (learn_only) {
+    // The model is stored, learned now or found there (the stage's log says which).
+    std::printf("%s: model stored\n", summary->key.ToString().c_str());
+    return 0;
+  }
   hs::cmd::PrintStageSummary(*summary);
   return 0;
 }

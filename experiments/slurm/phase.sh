@@ -27,7 +27,7 @@ case "$phase" in
     if have_merged; then run "$bin/hs-cache" --cache "$store" import "$HS_WORK/merged" --shard "$shard"; fi
     case "$phase" in
       P1) run "$bin/hs-import" "${HS[@]}" "${S[@]}"
-          has layout && run "$bin/hs-extract" layout "${HS[@]}" "${S[@]}"
+          run "$bin/hs-extract" layout "${HS[@]}" "${S[@]}"
           has gt_cuboids && run "$bin/hs-extract" gt-cuboids "${HS[@]}" "${S[@]}"
           has boundaries && run "$bin/hs-extract" boundaries "${HS[@]}" "${S[@]}" ;;
       P2) has boundaries && run "$bin/hs-extract" boundaries "${HS[@]}" "${S[@]}"

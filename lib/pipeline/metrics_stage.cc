@@ -238,7 +238,7 @@ StatusOr<StoredMetrics> EvaluateAndStore(const StageContext& context,
   computed.set_evaluation(name);
   computed.set_json(std::move(json));
   computed.set_experiment(context.experiment->name());
-  computed.set_seconds(SecondsSince(start));
+  const double seconds = SecondsSince(start);
   RunnerOptions options = context.runner;
   options.threads = 1;
   options.progress = Progress::Mode::kSilent;
@@ -252,6 +252,7 @@ StatusOr<StoredMetrics> EvaluateAndStore(const StageContext& context,
   HS_RETURN_IF_ERROR(summary.status());
   HS_ASSIGN_OR_RETURN(StoredMetrics out, Read(context, key));
   out.computed = true;
+  out.seconds = seconds;
   return out;
 }
 

@@ -43,6 +43,7 @@ struct StoredMetrics {
   holiscene::Metrics metrics;    // .json() holds the figures
   holiscene::Manifest manifest;  // config text, input keys, updated_unix (the date), wall time
   bool computed = false;         // computed by this call (false: read from the store)
+  double seconds = 0;            // when computed: how long the evaluation took
 };
 
 // The stored figures of `evaluation`; computed from the store's stages and stored first when

@@ -14,6 +14,7 @@
 #include "lib/store/merge.h"
 #include "lib/store/stage_runner.h"
 #include "tests/fixtures/fixture.pb.h"
+#include "tests/fixtures/fixture_stage.h"
 #include "tests/store/test_util.h"
 
 namespace hs {
@@ -23,22 +24,8 @@ using holiscene::test::FixturePayload;
 using holiscene::test::FixtureStageConfig;
 using testing_util::TempDir;
 
-std::vector<std::string> Items(int n) {
-  std::vector<std::string> ids;
-  for (int i = 1; i <= n; ++i) ids.push_back(fmt::format("{:06}", i));
-  return ids;
-}
-
-ComputeFn Fixture(const FixtureStageConfig& config) {
-  return [&config](const std::string& item) -> StatusOr<std::unique_ptr<google::protobuf::Message>> {
-    auto out = std::make_unique<FixturePayload>();
-    out->set_item(item);
-    Rng rng = FrameRng(config.seed(), "fx", item);
-    out->mutable_data()->resize(config.payload_bytes());
-    for (char& c : *out->mutable_data()) c = static_cast<char>(rng.NextU64());
-    return std::unique_ptr<google::protobuf::Message>(std::move(out));
-  };
-}
+std::vector<std::string> Items(int n) { return testing_util::FixtureItems(n); }
+ComputeFn Fixture(const FixtureStageConfig& config) { return testing_util::FixtureCompute(config); }
 
 RunnerOptions Shard(int index, int count) {
   RunnerOptions o;

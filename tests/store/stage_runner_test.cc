@@ -9,6 +9,7 @@
 #include "lib/core/rng.h"
 #include "lib/store/stage_runner.h"
 #include "tests/fixtures/fixture.pb.h"
+#include "tests/fixtures/fixture_stage.h"
 #include "tests/store/test_util.h"
 
 namespace hs {
@@ -18,25 +19,11 @@ using holiscene::test::FixturePayload;
 using holiscene::test::FixtureStageConfig;
 using testing_util::TempDir;
 
-std::vector<std::string> Items(int n) {
-  std::vector<std::string> ids;
-  for (int i = 1; i <= n; ++i) ids.push_back(fmt::format("{:06}", i));
-  return ids;
-}
+std::vector<std::string> Items(int n) { return testing_util::FixtureItems(n); }
 
 ComputeFn Fixture(const FixtureStageConfig& config, std::atomic<int>* calls,
                   std::string fail_on = "") {
-  return [&config, calls, fail_on](const std::string& item)
-             -> StatusOr<std::unique_ptr<google::protobuf::Message>> {
-    calls->fetch_add(1);
-    if (item == fail_on) return Status::InvalidArgument("field 'depth': negative");
-    auto out = std::make_unique<FixturePayload>();
-    out->set_item(item);
-    Rng rng = FrameRng(config.seed(), "fx", item);
-    out->mutable_data()->resize(config.payload_bytes());
-    for (char& c : *out->mutable_data()) c = static_cast<char>(rng.NextU64());
-    return std::unique_ptr<google::protobuf::Message>(std::move(out));
-  };
+  return testing_util::FixtureCompute(config, calls, std::move(fail_on));
 }
 
 std::map<std::string, std::string> Dump(ArtifactStore& store, const StageKey& key) {
