@@ -37,8 +37,11 @@
 //     vector at a node without edges; with it that node has eigenvalue 1 and L_sym stays
 //     positive semi-definite. (A node with a tiny nonzero degree is nearly decoupled, and its
 //     entries v_i = u_i / sqrt(d_i) are correspondingly ill-determined.)
-//     The factorisation is Eigen's SimplicialLLT (MPL2). SuiteSparse/CHOLMOD is not used: Debian
-//     builds libcholmod with its GPL modules, and this project links no GPL code. The
+//     The factorisation is Eigen's SimplicialLLT (MPL2): at today's 160x120 grid it is faster
+//     than SuiteSparse's CHOLMOD (make bench's comparison: one factorisation and 40 solves,
+//     146 ms against 226 ms a frame); at 320x240 with gPb's radius CHOLMOD's supernodal
+//     factorisation is 2.5x faster (5.1 s against 12.7 s), so a move to that size should switch
+//     to it (on the design card; Debian's build has GPL modules, see the README). The
 //     fill-reducing order is Eigen's AMD unless the caller gives one; on a grid,
 //     GridNestedDissectionOrder's nested dissection with straight separators fills a little less
 //     (647 k against 677 k factor entries at 160x120) and costs nothing to compute (Eigen's AMD:
