@@ -22,6 +22,17 @@ pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 # the build tree ("schemas/store.pb.h").
 include_directories(${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
 
+# Fuzzing (mk/fuzz.mk: make fuzz, make fuzz-ci): only the libraries the fuzz/ targets read with,
+# built by clang with libFuzzer coverage and sanitizers; tests, benchmarks and commands are left out.
+option(HS_FUZZ "Build only the libFuzzer targets of fuzz/ (needs clang)" OFF)
+if(HS_FUZZ)
+  include(fuzz/flags.cmake)
+  foreach(dir schemas lib/core lib/store lib/io fuzz)
+    add_subdirectory(${dir})
+  endforeach()
+  return()
+endif()
+
 add_subdirectory(schemas)
 add_subdirectory(lib/core)
 add_subdirectory(lib/store)

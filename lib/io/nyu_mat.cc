@@ -87,6 +87,7 @@ class MatioCall {
   MatioCall& operator=(const MatioCall&) = delete;
 
   bool logged() const { return !lines_.empty(); }
+  size_t log_lines() const { return lines_.size(); }
 
   // One line from the collected log: matio's own first message, and of an HDF5 error stack the
   // innermost entry ("H5F__super_read(): File has been truncated"), the one that says why.
@@ -413,6 +414,23 @@ std::string_view ClassName(matio_classes class_type) {
   return "unknown";
 }
 
+// The element type matio converts a numeric class's data to when reading it.
+matio_types ClassDataType(matio_classes class_type) {
+  switch (class_type) {
+    case MAT_C_DOUBLE: return MAT_T_DOUBLE;
+    case MAT_C_SINGLE: return MAT_T_SINGLE;
+    case MAT_C_INT8: return MAT_T_INT8;
+    case MAT_C_UINT8: return MAT_T_UINT8;
+    case MAT_C_INT16: return MAT_T_INT16;
+    case MAT_C_UINT16: return MAT_T_UINT16;
+    case MAT_C_INT32: return MAT_T_INT32;
+    case MAT_C_UINT32: return MAT_T_UINT32;
+    case MAT_C_INT64: return MAT_T_INT64;
+    case MAT_C_UINT64: return MAT_T_UINT64;
+    default: return MAT_T_UNKNOWN;
+  }
+}
+
 Dims DimsOf(const matvar_t* var) { return Dims(var->dims, var->dims + std::max(var->rank, 0)); }
 
 StatusOr<MatFile> OpenMat5(const std::string& path, const MatioCall& call) {
@@ -435,9 +453,28 @@ StatusOr<MatVar> ReadMat5Variable(mat_t* mat, const Where& where, const MatioCal
     }
     return Error(StatusCode::kNotFound, where, "missing");
   }
+  // Every element of a dense array takes at least a byte of an uncompressed file, so a shape
+  // beyond the file's size is a corrupt header (matio would allocate for it and read what is there).
+  const bool dense = info->class_type == MAT_C_CHAR ||
+                     (info->class_type >= MAT_C_DOUBLE && info->class_type <= MAT_C_UINT64);
+  if (dense && info->compression == MAT_COMPRESSION_NONE) {
+    std::error_code ec;
+    const uintmax_t file_size = std::filesystem::file_size(std::string(where.path), ec);
+    const size_t n = NumElements(DimsOf(info.get()));
+    if (!ec && n > file_size) {
+      return Error(StatusCode::kCorruption, where,
+                   "shape " + ShapeString(DimsOf(info.get())) + " has more elements than the " +
+                       std::to_string(file_size) + " bytes of the file (truncated or corrupt?)");
+    }
+  }
   info.reset();
+  // matio reads a truncated compressed variable up to the end of the file, logs it and returns
+  // the variable with the rest of its data left as it was allocated: a log line means corrupt.
+  const size_t logged_before = call.log_lines();
   MatVar var(Mat_VarRead(mat, name.c_str()));
-  if (var == nullptr) return MatioFailure(StatusCode::kCorruption, where, "cannot read data", call);
+  if (var == nullptr || call.log_lines() > logged_before) {
+    return MatioFailure(StatusCode::kCorruption, where, "cannot read data", call);
+  }
   return var;
 }
 
@@ -456,7 +493,15 @@ StatusOr<std::string> Mat5CharToString(const matvar_t* var, const Where& where, 
                  at + "char array " + ShapeString(dims) + ", expected a row vector");
   }
   if (var->data == nullptr) return Error(StatusCode::kCorruption, where, at + "char data missing");
-  switch (Mat_SizeOf(var->data_type)) {
+  // matio sizes the buffer from the data element's byte count, not from the dimensions, so a
+  // corrupt file can claim more characters than it holds.
+  const size_t unit = Mat_SizeOf(var->data_type);
+  if (unit != 0 && var->nbytes / unit < n) {
+    return Error(StatusCode::kCorruption, where,
+                 at + "char array " + ShapeString(dims) + " holds only " +
+                     std::to_string(var->nbytes) + " bytes of data");
+  }
+  switch (unit) {
     case 1: return std::string(static_cast<const char*>(var->data), n);
     case 2: return Utf16ToUtf8(static_cast<const uint16_t*>(var->data), n);
     case 4: return Utf32ToUtf8(static_cast<const uint32_t*>(var->data), n);
@@ -488,9 +533,16 @@ StatusOr<std::vector<double>> Mat5NumericValues(const matvar_t* var, const Where
     return ClassError(var->isLogical ? "logical" : ClassName(var->class_type),
                       "a real numeric class", where);
   }
-  const size_t n = NumElements(DimsOf(var));
+  const Dims dims = DimsOf(var);
+  const size_t n = NumElements(dims);
   if (n > 0 && var->data == nullptr) {
     return Error(StatusCode::kCorruption, where, "numeric data missing");
+  }
+  const size_t unit = Mat_SizeOf(ClassDataType(var->class_type));
+  if (n > 0 && (var->data_size != static_cast<int>(unit) || var->nbytes / unit < n)) {
+    return Error(StatusCode::kCorruption, where,
+                 "shape " + ShapeString(dims) + " holds only " + std::to_string(var->nbytes) +
+                     " bytes of data");
   }
   std::vector<double> out(n);
   auto convert = [&](const auto* p) {
@@ -806,6 +858,16 @@ Status ReadH5FrameSlab(const H5Var& var, size_t frame_dim, int index, hid_t memt
     const size_t h5 = rank - 1 - k;  // HDF5 dimensions are MATLAB's reversed
     start[h5] = k == frame_dim ? static_cast<hsize_t>(index) : 0;
     count[h5] = k == frame_dim ? 1 : var.dims[k];
+  }
+  // A frame array stored in more bytes than the file holds is a damaged chunk index (HDF5 would
+  // then read past buffers of its own).
+  std::error_code size_error;
+  const uintmax_t file_size = std::filesystem::file_size(std::string(where.path), size_error);
+  const hsize_t stored = H5Dget_storage_size(var.object.get());
+  if (!size_error && stored > file_size) {
+    return Error(StatusCode::kCorruption, where,
+                 "the index claims " + std::to_string(stored) + " bytes of data in a file of " +
+                     std::to_string(file_size) + " (corrupt?)");
   }
   H5Id file_space(H5Dget_space(var.object.get()), &H5Sclose);
   H5Id memory_space(H5Screate_simple(static_cast<int>(rank), count.data(), nullptr), &H5Sclose);

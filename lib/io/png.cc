@@ -1,5 +1,7 @@
 #include "lib/io/png.h"
 
+#include <cstdint>
+#include <limits>
 #include <vector>
 
 #include <fmt/format.h>
@@ -10,6 +12,17 @@
 
 namespace hs {
 namespace {
+// Decoding allocates width x height pixels before reading any, so the header's size is checked
+// first: a few bytes claiming 30000x30000 would otherwise cost gigabytes. 8192 x 8192 is far
+// above any RGB-D frame.
+constexpr uint64_t kMaxPngPixels = uint64_t{1} << 26;
+
+uint32_t BigEndian32(std::string_view bytes, size_t at) {
+  uint32_t v = 0;
+  for (size_t i = 0; i < 4; ++i) v = (v << 8) | static_cast<unsigned char>(bytes[at + i]);
+  return v;
+}
+
 std::string Describe(const cv::Mat& m) {
   return fmt::format("{} channel(s) of {} bits", m.channels(), m.depth() == CV_16U ? 16 : 8);
 }
@@ -18,6 +31,19 @@ std::string Describe(const cv::Mat& m) {
 StatusOr<cv::Mat> DecodePng(std::string_view bytes, PixelKind kind, std::string_view what) {
   if (bytes.size() < 8 || bytes.substr(1, 3) != "PNG")
     return Status::InvalidArgument(fmt::format("{}: not a PNG file", what));
+  if (bytes.size() > static_cast<size_t>(std::numeric_limits<int>::max()))
+    return Status::InvalidArgument(fmt::format("{}: PNG of {} bytes is too large", what, bytes.size()));
+  // The signature (8 bytes), then the IHDR chunk: length, "IHDR", width, height (big-endian).
+  if (bytes.size() >= 24 && bytes.substr(12, 4) == "IHDR") {
+    const uint64_t width = BigEndian32(bytes, 16), height = BigEndian32(bytes, 20);
+    if (width == 0 || height == 0)
+      return Status::InvalidArgument(
+          fmt::format("{}: PNG header says {}x{} pixels (empty image)", what, width, height));
+    if (width * height > kMaxPngPixels)
+      return Status::InvalidArgument(
+          fmt::format("{}: PNG header says {}x{} pixels, more than the limit of {}", what, width,
+                      height, kMaxPngPixels));
+  }
   const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1,
                        const_cast<char*>(bytes.data()));
   cv::Mat image;

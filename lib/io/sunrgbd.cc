@@ -46,7 +46,11 @@ Status ReadSunCalib(const std::string& path, Eigen::Matrix3d* rtilt, Eigen::Matr
     (*rtilt)(i % 3, i / 3) = r[i];  // column-major in the file
     (*k)(i % 3, i / 3) = kk[i];
   }
-  if (std::abs(rtilt->determinant() - 1.0) > 1e-3)
+  // Orthonormal with determinant +1 (the files print 5 digits, so ~1e-5 off): a determinant
+  // alone passes shears and scalings such as diag(2, 0.5, 1).
+  const double off_orthonormal =
+      (rtilt->transpose() * (*rtilt) - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (std::abs(rtilt->determinant() - 1.0) > 1e-3 || !(off_orthonormal <= 1e-3))
     return Status::InvalidArgument(fmt::format("{}:1: Rtilt is not a rotation", path));
   if (!((*k)(0, 0) > 0) || !((*k)(1, 1) > 0) || (*k)(2, 2) != 1.0)
     return Status::InvalidArgument(fmt::format("{}:2: K is not an intrinsics matrix", path));
@@ -128,8 +132,13 @@ StatusOr<SunFrame> ReadSunFrame(const std::string& dir, const std::string& name)
           fmt::format("{}: variable 'instance', point {}: not finite", depth_path, i + 1));
     const Eigen::Vector3d c = camera_from_room * Eigen::Vector3d(p[0], p[1], p[2]);
     if (c.z() <= 0.05) continue;
-    const int u = static_cast<int>(std::lround(f.k(0, 0) * c.x() / c.z() + f.k(0, 2)));
-    const int v = static_cast<int>(std::lround(f.k(1, 1) * c.y() / c.z() + f.k(1, 2)));
+    // Range-checked before rounding: a far-off point (or a huge K) would overflow lround and
+    // the int, and wrap onto some pixel of the image.
+    const double uf = f.k(0, 0) * c.x() / c.z() + f.k(0, 2);
+    const double vf = f.k(1, 1) * c.y() / c.z() + f.k(1, 2);
+    if (!(uf >= -0.5 && vf >= -0.5 && uf < depth.cols - 0.5 && vf < depth.rows - 0.5)) continue;
+    const int u = static_cast<int>(std::lround(uf));
+    const int v = static_cast<int>(std::lround(vf));
     if (u < 0 || v < 0 || u >= depth.cols || v >= depth.rows) continue;
     float& d = depth.at<float>(v, u);
     d = std::min(d, static_cast<float>(c.z()));

@@ -418,7 +418,8 @@ TEST(Channels, TimingPrintout) {
   const std::pair<const char*, const BinnedChannel*> channels[] = {
       {"L", &lab.l}, {"a", &lab.a}, {"b", &lab.b}, {"texton", &tex}, {"depth", &depth},
       {"normals", &normals}};
-  for (const auto& [name, channel] : channels) {
+  for (const auto& [name, channel_ptr] : channels) {
+    const BinnedChannel* channel = channel_ptr;  // a structured binding is not captured (C++17)
     const double ms = time_ms([&] { ASSERT_TRUE(ComputeOrientedGradients(*channel, {}, workspace, &out).ok()); });
     total += ms;
     std::printf("[ timing ] 320x240 oriented gradients, 8 orientations, radii {3,6,12}, %s "

@@ -1,0 +1,142 @@
+// The inputs the fuzz targets of fuzz/ found (committed under fuzz/corpus/NAME/, where every
+// fuzz run reads them first), fed to the reader they broke: each is refused with one clean error
+// naming the file and the field, or, where the input is legal, read without touching memory out
+// of bounds. Under `make test-asan` a regression would also be a sanitizer report.
+// What each did before its fix:
+//   nyu_mat5/cell-char-short-data.mat     a char array of 1x10 holding 2 bytes: heap overread
+//                                         (ASan heap-buffer-overflow in Mat5CharToString)
+//   nyu_mat5/splits-shape-beyond-file.mat trainNdxs of 1000000x1 in a 304-byte file: read past
+//                                         the variable (the next one's bytes, then nothing)
+//   nyu_mat5/instance-zlib-truncated.mat  a compressed matrix cut short: read as OK, the rest
+//                                         of its values uninitialised
+//   png/ihdr-30000x30000.png              69 bytes claiming 30000x30000 pixels: 2.7 GB
+//                                         allocated (libFuzzer's out-of-memory) before failing
+//   sunrgbd_calib/rtilt-not-orthonormal.txt  Rtilt = diag(2, 0.5, 1): determinant 1, accepted
+//   sunrgbd_depth/points-far-off-image.mat points at x = +-1e30: lround overflowed and the
+//                                         points wrapped onto pixels of the depth map
+//   nyu_mat73/heap-overread-in-H5Dread-images.mat  a chunked 'images' whose index claims
+//                                         4274147429 bytes: HDF5 read 4 bytes past a buffer of
+//                                         its own (ASan heap-buffer-overflow under H5Dread)
+// Thread-safety: single-threaded test bodies.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "lib/core/proto_text.h"
+#include "lib/io/nyu_mat.h"
+#include "lib/io/png.h"
+#include "lib/io/sunrgbd.h"
+
+namespace hs {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Input(const std::string& relative) {
+  return (fs::path(HS_FUZZ_CORPUS_DIR) / relative).string();
+}
+
+bool Contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
+
+// Status text checks: one line, naming the file and the field.
+void ExpectCleanError(const Status& s, const std::string& path, const std::string& field) {
+  ASSERT_FALSE(s.ok()) << path;
+  const std::string text = s.ToString();
+  EXPECT_TRUE(Contains(text, path)) << text;
+  EXPECT_TRUE(Contains(text, field)) << text;
+  EXPECT_FALSE(Contains(text, "\n")) << text;
+}
+
+TEST(FuzzRegressionTest, Mat5CharArrayLongerThanItsData) {
+  const std::string path = Input("nyu_mat5/cell-char-short-data.mat");
+  auto names = ReadCellStrings(path, "allClassName");
+  ExpectCleanError(names.status(), path, "allClassName");
+  EXPECT_TRUE(Contains(names.status().ToString(), "holds only 2 bytes"))
+      << names.status().ToString();
+  auto mapping = ReadNyuClassMapping40(path);
+  ExpectCleanError(mapping.status(), path, "allClassName");
+}
+
+TEST(FuzzRegressionTest, Mat5ShapeBeyondTheFile) {
+  const std::string path = Input("nyu_mat5/splits-shape-beyond-file.mat");
+  auto splits = ReadNyuSplits(path, 1449);
+  ExpectCleanError(splits.status(), path, "trainNdxs");
+  EXPECT_TRUE(splits.status().IsCorruption()) << splits.status().ToString();
+  EXPECT_TRUE(Contains(splits.status().ToString(), "1000000x1")) << splits.status().ToString();
+}
+
+TEST(FuzzRegressionTest, Mat5CompressedMatrixCutShort) {
+  const std::string path = Input("nyu_mat5/instance-zlib-truncated.mat");
+  auto cloud = ReadNumericMatrix(path, "instance");
+  ExpectCleanError(cloud.status(), path, "instance");
+  EXPECT_TRUE(cloud.status().IsCorruption()) << cloud.status().ToString();
+}
+
+TEST(FuzzRegressionTest, PngHeaderClaimingGigabytes) {
+  const std::string path = Input("png/ihdr-30000x30000.png");
+  for (PixelKind kind : {PixelKind::kRgb8, PixelKind::kGray16, PixelKind::kLabel16}) {
+    auto image = ReadPng(path, kind);
+    ExpectCleanError(image.status(), path, "30000x30000");
+    // Refused from the header, before OpenCV allocates the 2.7 GB (it then fails to decode).
+    EXPECT_TRUE(Contains(image.status().ToString(), "limit")) << image.status().ToString();
+    EXPECT_TRUE(image.status().IsInvalidArgument()) << image.status().ToString();
+  }
+}
+
+TEST(FuzzRegressionTest, SunCalibShearIsNoRotation) {
+  const std::string path = Input("sunrgbd_calib/rtilt-not-orthonormal.txt");
+  Eigen::Matrix3d rtilt, k;
+  const Status s = ReadSunCalib(path, &rtilt, &k);
+  ExpectCleanError(s, path, "Rtilt");
+  EXPECT_TRUE(s.IsInvalidArgument()) << s.ToString();
+}
+
+// A frame folder around the committed cloud: identity Rtilt, K of a 64x48 image. Of the four
+// points, three are 1e30 m off the optical axis (dropped, not wrapped onto some pixel); the
+// fourth, 2 m straight ahead, lands on the principal point.
+TEST(FuzzRegressionTest, SunDepthPointsFarOffTheImage) {
+  std::string dir = (fs::path(testing::TempDir()) / "fuzz_regression_XXXXXX").string();
+  ASSERT_NE(mkdtemp(dir.data()), nullptr);
+  for (const char* sub : {"image", "calib", "depth"}) fs::create_directories(fs::path(dir) / sub);
+  ASSERT_TRUE(cv::imwrite(dir + "/image/f.jpg", cv::Mat(48, 64, CV_8UC3, cv::Scalar(1, 2, 3))));
+  std::ofstream(dir + "/calib/f.txt") << "1 0 0 0 1 0 0 0 1\n46.4 0 0 0 46.4 0 32 23 1\n";
+  fs::copy_file(Input("sunrgbd_depth/points-far-off-image.mat"), dir + "/depth/f.mat");
+  auto frame = ReadSunFrame(dir, "f");
+  ASSERT_TRUE(frame.ok()) << frame.status().ToString();
+  EXPECT_EQ(frame->points, 4);
+  EXPECT_EQ(frame->projected, 1);
+  EXPECT_EQ(frame->depth_mm.at<uint16_t>(23, 32), 2000);
+  EXPECT_EQ(cv::countNonZero(frame->depth_mm), 1);
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+}
+
+TEST(FuzzRegressionTest, Mat73FrameArrayWithADamagedChunkIndex) {
+  const std::string path = Input("nyu_mat73/heap-overread-in-H5Dread-images.mat");
+  auto reader = NyuMatReader::Open(path);
+  if (!reader.ok()) {
+    ExpectCleanError(reader.status(), path, "");
+    return;
+  }
+  // Open accepts the layout; reading a frame must refuse the damaged data, naming it.
+  bool refused = false;
+  NyuImage frame;
+  for (int i = 0; i < reader->num_frames() && i < 4; ++i) {
+    const Status s = reader->ReadFrameInto(i, &frame);
+    if (s.ok()) continue;
+    ExpectCleanError(s, path, "images");
+    refused = true;
+  }
+  EXPECT_TRUE(refused);
+}
+
+}  // namespace
+}  // namespace hs
