@@ -50,6 +50,7 @@ double MsSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
+using cpmc_detail::BoundaryPairWeights;
 using cpmc_detail::Centre;
 using cpmc_detail::FeaturesOf;
 using cpmc_detail::KMeansModel;
@@ -92,31 +93,8 @@ StatusOr<Problems> BuildFrameProblems(const bench::WorkingFrame& frame, int supe
   }
   std::vector<SuperpixelEdge> edges;
   {
-    const cv::Mat& b = frame.rgbd;
-    cv::Mat right(size, CV_32FC1, cv::Scalar(0)), down(size, CV_32FC1, cv::Scalar(0)),
-        down_right(size, CV_32FC1, cv::Scalar(0)), down_left(size, CV_32FC1, cv::Scalar(0));
-    const float inv_sigma = static_cast<float>(1.0 / options.sigma_sq);
-    const float w = static_cast<float>(options.pairwise_weight);
-    const float w_diag = static_cast<float>(options.pairwise_weight / std::sqrt(2.0));
-    auto g = [&](float p, float q) {
-      float m = std::max(p, q);
-      if (!std::isfinite(m)) m = 1.0f;
-      return std::exp(-std::clamp(m, 0.0f, 1.0f) * inv_sigma);
-    };
-    for (int y = 0; y < height; ++y) {
-      const float* row = b.ptr<float>(y);
-      const float* next = y + 1 < height ? b.ptr<float>(y + 1) : nullptr;
-      for (int x = 0; x < width; ++x) {
-        if (x + 1 < width) right.at<float>(y, x) = w * g(row[x], row[x + 1]);
-        if (next) {
-          down.at<float>(y, x) = w * g(row[x], next[x]);
-          if (x + 1 < width) down_right.at<float>(y, x) = w_diag * g(row[x], next[x + 1]);
-          if (x > 0) down_left.at<float>(y, x) = w_diag * g(row[x], next[x - 1]);
-        }
-      }
-    }
     HS_ASSIGN_OR_RETURN(edges, ContractPixelEdges(nodes, num_nodes,
-                                                  PixelPairWeights{right, down, down_right, down_left}));
+                                                  BoundaryPairWeights(frame.rgbd, options)));
   }
   const PixelFeatures features = FeaturesOf(frame.rgb, frame.filled);
   const float alpha = static_cast<float>(options.alpha);

@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 
 #include "lib/segment/cpmc.h"
+#include "lib/segment/superpixels.h"
 
 namespace hs::cpmc_detail {
 
@@ -46,6 +47,11 @@ std::vector<Centre> KMeansModel(const PixelFeatures& f, const std::vector<int>& 
 // min_j d(i, c_j) for every pixel, as a CV_32FC1 image.
 cv::Mat NearestCentreDistance(const PixelFeatures& f, const std::vector<Centre>& model,
                               float alpha);
+
+// The pairwise weights of CPMC's pixel graph from a boundary map b (CV_32FC1, 0..1):
+// pairwise_weight * exp(-max(b_p, b_q) / sigma_sq) to the right and down neighbours, and
+// divided by sqrt 2 to the diagonal ones (a non-finite value counts as 1).
+PixelPairWeights BoundaryPairWeights(const cv::Mat& b, const CpmcOptions& options);
 
 // Whether pixel (x, y) is in the band of `border` (`band` pixels wide).
 bool OnBorder(CpmcBorder border, int x, int y, int width, int height, int band);
