@@ -6,7 +6,7 @@ target_compile_definitions(io_test PRIVATE HS_SHARED_DIR="${CMAKE_SOURCE_DIR}/..
 gtest_discover_tests(io_test)
 # Bad inputs the readers' own tests do not cover (see the file's first comment).
 add_executable(io_bad_input_test bad_input_test.cc)
-target_link_libraries(io_bad_input_test PRIVATE hs_io GTest::gtest_main)
+target_link_libraries(io_bad_input_test PRIVATE hs_io hs_test_util GTest::gtest_main)
 gtest_discover_tests(io_bad_input_test)
 # The inputs the fuzz targets found (fuzz/corpus/NAME/), each fed to the reader it broke.
 add_executable(io_fuzz_regression_test fuzz_regression_test.cc)

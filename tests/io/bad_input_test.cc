@@ -21,6 +21,7 @@
 #include "lib/io/frame_folder.h"
 #include "lib/io/nyu_mat.h"
 #include "lib/io/png.h"
+#include "tests/store/test_util.h"
 
 namespace hs {
 namespace {
@@ -31,23 +32,7 @@ constexpr int kWidth = 40;
 constexpr int kHeight = 30;
 constexpr int kFrames = 3;
 
-class TempDir {
- public:
-  TempDir() {
-    std::string pattern = (fs::path(testing::TempDir()) / "io_bad_input_XXXXXX").string();
-    const char* made = mkdtemp(pattern.data());
-    EXPECT_NE(made, nullptr);
-    path_ = made != nullptr ? made : testing::TempDir();
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  std::string File(const std::string& name) const { return (fs::path(path_) / name).string(); }
-
- private:
-  std::string path_;
-};
+using testing_util::TempDir;
 
 bool Contains(const std::string& s, const std::string& part) {
   return s.find(part) != std::string::npos;
@@ -126,7 +111,7 @@ void ExpectOpenRefused(const std::string& path, StatusCode code, const std::stri
 
 TEST(BadMatTest, InfiniteDepthNamesVariableFrameAndPixel) {
   TempDir dir;
-  const std::string path = dir.File("inf.mat");
+  const std::string path = dir.Sub("inf.mat");
   std::vector<NyuImage> frames = Frames();
   frames[1].depth[3 * kWidth + 7] = std::numeric_limits<float>::infinity();
   frames[2].raw_depth[kWidth + 2] = -std::numeric_limits<float>::infinity();
@@ -146,7 +131,7 @@ TEST(BadMatTest, InfiniteDepthNamesVariableFrameAndPixel) {
   EXPECT_EQ(minus.status().message(),
             path + ": variable 'rawDepths', frame 3: negative depth -inf at (x=2, y=1)");
   // The checking writer refuses the same frame.
-  StatusOr<NyuMatWriter> writer = NyuMatWriter::Create(dir.File("w.mat"), kWidth, kHeight, Names());
+  StatusOr<NyuMatWriter> writer = NyuMatWriter::Create(dir.Sub("w.mat"), kWidth, kHeight, Names());
   ASSERT_TRUE(writer.ok());
   const Status refused = writer->Append(frames[1]);
   EXPECT_TRUE(Contains(refused.message(), "infinite depth inf at (x=7, y=3)")) << refused.message();
@@ -154,7 +139,7 @@ TEST(BadMatTest, InfiniteDepthNamesVariableFrameAndPixel) {
 
 TEST(BadMatTest, DepthOfTheWrongClassIsNamed) {
   TempDir dir;
-  const std::string path = dir.File("double_depths.mat");
+  const std::string path = dir.Sub("double_depths.mat");
   ASSERT_TRUE(Write(path, Frames()).ok());
   ReplaceVariable(path, "depths", MAT_C_DOUBLE, MAT_T_DOUBLE, {kHeight, kWidth, kFrames}, 8);
   ExpectOpenRefused(path, StatusCode::kInvalidArgument,
@@ -163,7 +148,7 @@ TEST(BadMatTest, DepthOfTheWrongClassIsNamed) {
 
 TEST(BadMatTest, ImagesWithoutAChannelDimensionAreAShapeError) {
   TempDir dir;
-  const std::string path = dir.File("gray_images.mat");
+  const std::string path = dir.Sub("gray_images.mat");
   ASSERT_TRUE(Write(path, Frames()).ok());
   // Five gray frames (HxWxN with N != 3: HxWx3 would read as one RGB frame).
   ReplaceVariable(path, "images", MAT_C_UINT8, MAT_T_UINT8, {kHeight, kWidth, 5}, 1);
@@ -173,7 +158,7 @@ TEST(BadMatTest, ImagesWithoutAChannelDimensionAreAShapeError) {
 
 TEST(BadMatTest, ImagesOfZeroFramesAreAShapeError) {
   TempDir dir;
-  const std::string path = dir.File("no_frames.mat");
+  const std::string path = dir.Sub("no_frames.mat");
   ASSERT_TRUE(Write(path, Frames()).ok());
   ReplaceVariable(path, "images", MAT_C_UINT8, MAT_T_UINT8, {kHeight, kWidth, 3, 0}, 1);
   StatusOr<NyuMatReader> reader = NyuMatReader::Open(path);
@@ -188,7 +173,7 @@ TEST(BadMatTest, ImagesOfZeroFramesAreAShapeError) {
 // Open as damaged, one line, nothing on stderr.
 TEST(BadMatTest, OverwrittenMetadataIsCorruption) {
   TempDir dir;
-  const std::string path = dir.File("junk_header.mat");
+  const std::string path = dir.Sub("junk_header.mat");
   ASSERT_TRUE(Write(path, Frames()).ok());
   {
     std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
@@ -213,14 +198,14 @@ TEST(BadMatTest, OverwrittenMetadataIsCorruption) {
 // those are counted and printed, not refused (a known gap, see the fault report).
 TEST(BadMatTest, OverwrittenBytesAnywhereAreCorruptionNeverOtherPixels) {
   TempDir dir;
-  const std::string path = dir.File("good.mat");
+  const std::string path = dir.Sub("good.mat");
   const std::vector<NyuImage> frames = Frames();
   ASSERT_TRUE(Write(path, frames).ok());
   const uintmax_t size = fs::file_size(path);
   int refused_at_open = 0, refused_frames = 0, intact = 0, silently_changed = 0;
   for (uintmax_t at = 512; at + 512 <= size; at += 2048) {
     SCOPED_TRACE("512 bytes overwritten at " + std::to_string(at) + " of " + std::to_string(size));
-    const std::string copy = dir.File("junk_" + std::to_string(at) + ".mat");
+    const std::string copy = dir.Sub("junk_" + std::to_string(at) + ".mat");
     fs::copy_file(path, copy);
     {
       std::fstream f(copy, std::ios::in | std::ios::out | std::ios::binary);
@@ -270,7 +255,7 @@ TEST(BadMatTest, OverwrittenBytesAnywhereAreCorruptionNeverOtherPixels) {
 // valid input: they read back as written (the stages decide what to make of them).
 TEST(EdgeFrameTest, AnEmptyFrameAndAFrameWithoutObjectsReadAsWritten) {
   TempDir dir;
-  const std::string path = dir.File("edge.mat");
+  const std::string path = dir.Sub("edge.mat");
   std::vector<NyuImage> frames = Frames();
   NyuImage& empty = frames[0];
   std::fill(empty.rgb.begin(), empty.rgb.end(), 0);
@@ -295,11 +280,11 @@ TEST(EdgeFrameTest, AnEmptyFrameAndAFrameWithoutObjectsReadAsWritten) {
 
 TEST(BadFolderTest, AnEmptyFolderIsNotFoundNamingIt) {
   TempDir dir;
-  fs::create_directories(dir.File("frames"));
-  auto folder = ListFrameFolder(dir.File("frames"));
+  fs::create_directories(dir.Sub("frames"));
+  auto folder = ListFrameFolder(dir.Sub("frames"));
   ASSERT_FALSE(folder.ok());
   EXPECT_TRUE(folder.status().IsNotFound()) << folder.status().ToString();
-  EXPECT_EQ(folder.status().message(), dir.File("frames") + ": no NAME-rgb.png files");
+  EXPECT_EQ(folder.status().message(), dir.Sub("frames") + ": no NAME-rgb.png files");
 }
 
 TEST(BadFolderTest, APngClaimingZeroPixelsIsRefusedBeforeDecoding) {
