@@ -246,11 +246,16 @@ StatusOr<StageRunSummary> RunPerFrameStage(ArtifactStore& store, const StageDefi
   // What is there already.
   holiscene::Manifest manifest;
   bool have_manifest = false;
+  std::string initial_manifest;  // its bytes, to tell another run's writes from this one's
   std::unordered_set<std::string> done;
   {
     HS_ASSIGN_OR_RETURN(auto txn, store.env().BeginRead());
     const Status s = GetMessage(*txn, key.ManifestKey(), &manifest);
-    if (s.ok()) have_manifest = true;
+    if (s.ok()) {
+      have_manifest = true;
+      std::string_view raw;
+      if (txn->Get(key.ManifestKey(), &raw).ok()) initial_manifest = std::string(raw);
+    }
     else if (!s.IsNotFound()) return s;
     if (have_manifest && manifest.complete()) return HitSummary(key, manifest);
     const std::string prefix = key.Prefix();
@@ -297,7 +302,8 @@ StatusOr<StageRunSummary> RunPerFrameStage(ArtifactStore& store, const StageDefi
   // store meanwhile (two makes sharing a store): when the stored manifest is not ours, the
   // items stored are counted, and a manifest that says complete is never written back as
   // incomplete.
-  std::string last_manifest;
+  std::string last_manifest = initial_manifest;
+  bool shared = false;
   auto commit_batch = [&](std::vector<Encoded>& batch) -> Status {
     HS_ASSIGN_OR_RETURN(auto txn, store.env().BeginWrite());
     for (const Encoded& e : batch)
@@ -306,7 +312,10 @@ StatusOr<StageRunSummary> RunPerFrameStage(ArtifactStore& store, const StageDefi
     std::string_view stored;
     const Status got = txn->Get(key.ManifestKey(), &stored);
     if (!got.ok() && !got.IsNotFound()) return got;
-    if (got.ok() && stored != last_manifest) {
+    // Once another run is seen writing, every commit counts what is stored: an item this run
+    // computed may have been committed (and counted) by the other meanwhile.
+    shared = shared || (got.ok() && stored != last_manifest);
+    if (shared && got.ok()) {
       holiscene::Manifest theirs;
       HS_RETURN_IF_ERROR(DecodeEnvelope(stored, key.ManifestKey(), &theirs));
       other_complete = theirs.complete();
@@ -321,8 +330,9 @@ StatusOr<StageRunSummary> RunPerFrameStage(ArtifactStore& store, const StageDefi
       items_done += static_cast<int64_t>(batch.size());
     }
     const bool complete = other_complete || items_done >= static_cast<int64_t>(items.size());
+    items_done = std::min(items_done, static_cast<int64_t>(items.size()));
     if (complete) {
-      items_done = std::max(items_done, static_cast<int64_t>(items.size()));
+      items_done = static_cast<int64_t>(items.size());
       for (const StageLevelItem& extra : stage_items)
         HS_RETURN_IF_ERROR(PutMessage(*txn, key.ItemKey(extra.item), *extra.message));
     }

@@ -406,6 +406,20 @@ TEST_P(KilledStageTest, RerunAfterSigkillEqualsAnUninterruptedRun) {
     }
     if (WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) {
       killed = true;
+      // A fast stage can finish its last commit between the watcher's look and the signal: a
+      // kill after every stage it writes is complete interrupted nothing; again, earlier.
+      auto store = ArtifactStore::Open(cache, Existing(true));
+      ASSERT_TRUE(store.ok()) << store.status().ToString();
+      int64_t complete = 0;
+      for (const std::string& p : own) {
+        holiscene::Manifest m;
+        if ((*store)->Get(p + std::string(kManifestItem), &m).ok() && m.complete()) ++complete;
+      }
+      if (complete == static_cast<int64_t>(own.size())) {
+        killed = false;
+        std::printf("[kill] %s was complete when the kill landed; again, earlier\n",
+                    step.name.c_str());
+      }
     } else {
       ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0)
           << step.name << " failed on its own, status " << status;
