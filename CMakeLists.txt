@@ -50,5 +50,8 @@ add_subdirectory(lib/report)
 add_subdirectory(cmd)
 
 enable_testing()
+# Listing a test binary's tests at build time may take a while for a sanitizer build on a busy
+# machine (CMake's default is 5 s).
+set(CMAKE_GTEST_DISCOVER_TESTS_DISCOVERY_TIMEOUT 60)
 add_subdirectory(tests)
 add_subdirectory(bench)
