@@ -2271,9 +2271,10 @@ void SceneBuilder::PlaceTables() {
     tables_.push_back(info);
     if (small) continue;
     // Chairs around: along both long sides, then the ends.
+    // (Not through `o`: placing a chair grows s_.objects, which may move it.)
     const double slot = U(0.55, 0.75);
     for (int side = 0; side < 4; ++side) {
-      const double yaw = o.yaw + side * kPi / 2;
+      const double yaw = info.pose.yaw + side * kPi / 2;
       const double edge = (side % 2 == 0) ? t.size.y() : t.size.x();
       const int n = std::max(side % 2 == 0 ? 0 : 1, static_cast<int>(edge / slot));
       for (int i = 0; i < n; ++i) {
