@@ -28,10 +28,12 @@ ASAN_TESTS      ?=
 ASAN_SANITIZE   := -fsanitize=address,undefined -fno-sanitize-recover=undefined \
                    -fno-omit-frame-pointer
 
-# Leaks are checked (less those of HDF5 and matio on their own error paths, fuzz/lsan.supp);
-# any sanitizer report ends the test process with an error.
+# Leaks are checked (less those of HDF5 and matio on their own error paths and OpenCV's own
+# once-per-process tables, fuzz/lsan.supp); any sanitizer report ends the test process with an
+# error. Allocations are unwound fully (fast_unwind_on_malloc=0): OpenCV is built without frame
+# pointers, and the fast unwinder stops inside it, before the frames a suppression names.
 ASAN_ENV := \
-  ASAN_OPTIONS=halt_on_error=1:detect_leaks=1:strict_string_checks=1 \
+  ASAN_OPTIONS=halt_on_error=1:detect_leaks=1:strict_string_checks=1:fast_unwind_on_malloc=0 \
   UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
   LSAN_OPTIONS=suppressions=$(CURDIR)/fuzz/lsan.supp:print_suppressions=0
 
