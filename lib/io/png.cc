@@ -29,21 +29,25 @@ std::string Describe(const cv::Mat& m) {
 }  // namespace
 
 StatusOr<cv::Mat> DecodePng(std::string_view bytes, PixelKind kind, std::string_view what) {
-  if (bytes.size() < 8 || bytes.substr(1, 3) != "PNG")
-    return Status::InvalidArgument(fmt::format("{}: not a PNG file", what));
+  // The whole 8-byte signature, then the IHDR chunk (libpng requires it first): length, "IHDR",
+  // width, height (big-endian). cv::imdecode picks its decoder by signature, so without the
+  // whole PNG signature other decoders would get the bytes: Debian's OpenCV has GDCM, which
+  // aborts the process on a corrupt DICOM (an assert, found by fuzz_png).
+  if (bytes.size() < 8 || bytes.substr(0, 8) != std::string_view("\x89PNG\r\n\x1a\n", 8))
+    return Status::InvalidArgument(fmt::format("{}: not a PNG file (no PNG signature)", what));
   if (bytes.size() > static_cast<size_t>(std::numeric_limits<int>::max()))
     return Status::InvalidArgument(fmt::format("{}: PNG of {} bytes is too large", what, bytes.size()));
-  // The signature (8 bytes), then the IHDR chunk: length, "IHDR", width, height (big-endian).
-  if (bytes.size() >= 24 && bytes.substr(12, 4) == "IHDR") {
-    const uint64_t width = BigEndian32(bytes, 16), height = BigEndian32(bytes, 20);
-    if (width == 0 || height == 0)
-      return Status::InvalidArgument(
-          fmt::format("{}: PNG header says {}x{} pixels (empty image)", what, width, height));
-    if (width * height > kMaxPngPixels)
-      return Status::InvalidArgument(
-          fmt::format("{}: PNG header says {}x{} pixels, more than the limit of {}", what, width,
-                      height, kMaxPngPixels));
-  }
+  if (bytes.size() < 24 || bytes.substr(12, 4) != "IHDR")
+    return Status::InvalidArgument(
+        fmt::format("{}: PNG without an IHDR chunk first (truncated or corrupt?)", what));
+  const uint64_t width = BigEndian32(bytes, 16), height = BigEndian32(bytes, 20);
+  if (width == 0 || height == 0)
+    return Status::InvalidArgument(
+        fmt::format("{}: PNG header says {}x{} pixels (empty image)", what, width, height));
+  if (width * height > kMaxPngPixels)
+    return Status::InvalidArgument(
+        fmt::format("{}: PNG header says {}x{} pixels, more than the limit of {}", what, width,
+                    height, kMaxPngPixels));
   const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8UC1,
                        const_cast<char*>(bytes.data()));
   cv::Mat image;

@@ -103,7 +103,22 @@ StatusOr<SunFrame> ReadSunFrame(const std::string& dir, const std::string& name)
   f.name = name;
   const fs::path root(dir);
   const std::string image_path = (root / "image" / (name + ".jpg")).string();
-  f.rgb = cv::imread(image_path, cv::IMREAD_COLOR);
+  {
+    // The JPEG signature first: cv::imdecode hands bytes to whichever decoder's signature
+    // matches, and some (GDCM's DICOM reader) abort the process on corrupt input.
+    std::string bytes;
+    HS_RETURN_IF_ERROR(ReadFileToString(image_path, &bytes));
+    if (bytes.size() < 3 || bytes.compare(0, 3, "\xff\xd8\xff") != 0)
+      return Status::InvalidArgument(
+          fmt::format("{}: not a JPEG file (no JPEG signature)", image_path));
+    try {
+      f.rgb = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8UC1, bytes.data()),
+                           cv::IMREAD_COLOR);
+    } catch (const cv::Exception& e) {
+      return Status::InvalidArgument(
+          fmt::format("{}: cannot decode the image: {}", image_path, e.what()));
+    }
+  }
   if (f.rgb.empty())
     return Status::InvalidArgument(fmt::format("{}: cannot read the image", image_path));
   cv::cvtColor(f.rgb, f.rgb, cv::COLOR_BGR2RGB);

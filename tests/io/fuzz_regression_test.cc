@@ -11,6 +11,9 @@
 //                                         of its values uninitialised
 //   png/ihdr-30000x30000.png              69 bytes claiming 30000x30000 pixels: 2.7 GB
 //                                         allocated (libFuzzer's out-of-memory) before failing
+//   png/signature-cut-dicom-at-128.png    "\x89PNG" then no PNG: OpenCV passed it to the
+//                                         next decoder whose signature matched, GDCM's ("DICM"
+//                                         at byte 128), which aborted the process (an assert)
 //   sunrgbd_calib/rtilt-not-orthonormal.txt  Rtilt = diag(2, 0.5, 1): determinant 1, accepted
 //   sunrgbd_depth/points-far-off-image.mat points at x = +-1e30: lround overflowed and the
 //                                         points wrapped onto pixels of the depth map
@@ -87,6 +90,15 @@ TEST(FuzzRegressionTest, PngHeaderClaimingGigabytes) {
     ExpectCleanError(image.status(), path, "30000x30000");
     // Refused from the header, before OpenCV allocates the 2.7 GB (it then fails to decode).
     EXPECT_TRUE(Contains(image.status().ToString(), "limit")) << image.status().ToString();
+    EXPECT_TRUE(image.status().IsInvalidArgument()) << image.status().ToString();
+  }
+}
+
+TEST(FuzzRegressionTest, PngSignatureCutShortIsNotPassedToOtherDecoders) {
+  const std::string path = Input("png/signature-cut-dicom-at-128.png");
+  for (PixelKind kind : {PixelKind::kRgb8, PixelKind::kGray16, PixelKind::kLabel16}) {
+    auto image = ReadPng(path, kind);
+    ExpectCleanError(image.status(), path, "PNG signature");
     EXPECT_TRUE(image.status().IsInvalidArgument()) << image.status().ToString();
   }
 }

@@ -1,5 +1,7 @@
 // The SUN RGB-D reader on the two real frames in shared/data/real/sunrgbd-frames.
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 
 #include <Eigen/Dense>
 
@@ -60,6 +62,28 @@ TEST(SunRgbdTest, MissingPiecesAreNamed) {
   auto f = ReadSunFrame(kSun, "000003");
   ASSERT_FALSE(f.ok());
   EXPECT_NE(f.status().message().find("000003"), std::string::npos);
+}
+
+// An image that is no JPEG (here the bytes of a corrupt DICOM that made GDCM abort the process
+// when OpenCV chose its decoder by signature) is refused naming the file; nothing else is read.
+TEST(SunRgbdTest, AnImageThatIsNoJpegIsRefusedNamingIt) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::path(::testing::TempDir()) / "sun-not-jpeg";
+  fs::remove_all(dir);
+  for (const char* sub : {"image", "calib", "depth"}) fs::create_directories(dir / sub);
+  fs::copy_file(fs::path(kSun) / "calib" / "000001.txt", dir / "calib" / "000001.txt");
+  fs::copy_file(fs::path(kSun) / "depth" / "000001.mat", dir / "depth" / "000001.mat");
+  std::string dicom(128, '\0');
+  dicom += "DICM";
+  dicom += std::string(64, '\x01');
+  std::ofstream(dir / "image" / "000001.jpg", std::ios::binary) << dicom;
+  auto f = ReadSunFrame(dir.string(), "000001");
+  ASSERT_FALSE(f.ok());
+  EXPECT_TRUE(f.status().IsInvalidArgument()) << f.status().ToString();
+  EXPECT_NE(f.status().message().find((dir / "image" / "000001.jpg").string()), std::string::npos)
+      << f.status().ToString();
+  EXPECT_NE(f.status().message().find("not a JPEG"), std::string::npos) << f.status().ToString();
+  fs::remove_all(dir);
 }
 
 }  // namespace
