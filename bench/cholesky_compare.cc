@@ -27,6 +27,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/SparseCholesky>
@@ -262,11 +263,17 @@ int Main(int argc, char** argv) {
     }
   }
   std::vector<CaseResult> cases;
-  cases.push_back({"today: spectral grid 160x120, radius 1.5", 160, 120});
-  cases.back().radius = 1.5;
+  const auto add_case = [&cases](std::string name, int width, int height, double radius) {
+    CaseResult c;
+    c.name = std::move(name);
+    c.width = width;
+    c.height = height;
+    c.radius = radius;
+    cases.push_back(std::move(c));
+  };
+  add_case("today: spectral grid 160x120, radius 1.5", 160, 120, 1.5);
   if (big) {
-    cases.push_back({"320x240 with gPb's radius (3.3 px)", 320, 240});
-    cases.back().radius = 3.3;
+    add_case("320x240 with gPb's radius (3.3 px)", 320, 240, 3.3);
   }
   nlohmann::ordered_json out = {{"rows", nlohmann::ordered_json::array()}};
   for (size_t i = 0; i < cases.size(); ++i) {
