@@ -2,6 +2,8 @@
 # Runs the libFuzzer targets of a fuzz build one after the other, each for SECONDS, and prints
 # one line a target: executions, executions/s, coverage (edges, features), corpus size, result.
 #   fuzz/run.sh BUILD_DIR SECONDS [NAME...]      (NAME: nyu_mat73, png, ...; default: all)
+# FUZZ_SEED=N fixes libFuzzer's seed (the same mutations in the same order on every run, so a
+# failure repeats); unset or 0, each run draws its own.
 # Corpus: BUILD_DIR/fuzz/corpus/NAME (kept, grows across runs), read with the seeds of
 # BUILD_DIR/fuzz/seeds/NAME and the committed regression inputs of fuzz/corpus/NAME. A crash,
 # timeout or OOM leaves its input in BUILD_DIR/fuzz/crashes/NAME/ and makes the exit status 1.
@@ -52,6 +54,7 @@ for name in "${names[@]}"; do
   opts=(-max_total_time="$seconds" -timeout=20 -rss_limit_mb=2560 -malloc_limit_mb=2048
         -max_len=65536 -print_final_stats=1 -artifact_prefix="$crashes/")
   [ -f "$bin/seeds/$name.dict" ] && opts+=(-dict="$bin/seeds/$name.dict")
+  [ "${FUZZ_SEED:-0}" != 0 ] && opts+=(-seed="$FUZZ_SEED")
   "$exe" "${opts[@]}" "${dirs[@]}" >"$log" 2>&1
   rc=$?
   runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)

@@ -4,7 +4,10 @@
 #   make fuzz-deps   the Debian packages of the fuzz build (no-op when present)
 #   make fuzz        build, then run every target for FUZZ_SECONDS (default 300) one after the
 #                    other; a crash, UBSan report, leak, timeout or OOM fails it (exit status 1)
-#   make fuzz-ci     the same for FUZZ_CI_SECONDS (default 20) a target, for CI
+#   make fuzz-ci     the same for FUZZ_CI_SECONDS (default 20) a target, for CI, with a fixed
+#                    seed (FUZZ_CI_SEED, default 1): a commit's CI explores the same inputs
+#                    each time, so its verdict repeats; `make fuzz` draws a new seed each run
+#                    (FUZZ_SEED=N fixes it) and is the one that explores
 #   make fuzz FUZZ_TARGETS="png envelope"    some targets only (names: fuzz/fuzz_NAME.cc)
 # The corpus grows in $(FUZZ_BUILD_DIR)/fuzz/corpus/NAME across runs; a failing input is left in
 # $(FUZZ_BUILD_DIR)/fuzz/crashes/NAME/ and each target's log in $(FUZZ_BUILD_DIR)/fuzz/logs/.
@@ -20,6 +23,8 @@ FUZZ_DEB_PACKAGES := \
 FUZZ_BUILD_DIR  ?= build-fuzz
 FUZZ_SECONDS    ?= 300
 FUZZ_CI_SECONDS ?= 20
+FUZZ_CI_SEED    ?= 1
+FUZZ_SEED       ?= 0
 FUZZ_TARGETS    ?=
 
 .PHONY: fuzz-deps fuzz-build fuzz fuzz-ci
@@ -35,7 +40,7 @@ fuzz-build: fuzz-deps $(FUZZ_BUILD_DIR)/CMakeCache.txt
 	cmake --build $(FUZZ_BUILD_DIR) -j $(JOBS)
 
 fuzz: fuzz-build
-	fuzz/run.sh $(FUZZ_BUILD_DIR) $(FUZZ_SECONDS) $(FUZZ_TARGETS)
+	FUZZ_SEED=$(FUZZ_SEED) fuzz/run.sh $(FUZZ_BUILD_DIR) $(FUZZ_SECONDS) $(FUZZ_TARGETS)
 
 fuzz-ci: fuzz-build
-	fuzz/run.sh $(FUZZ_BUILD_DIR) $(FUZZ_CI_SECONDS) $(FUZZ_TARGETS)
+	FUZZ_SEED=$(FUZZ_CI_SEED) fuzz/run.sh $(FUZZ_BUILD_DIR) $(FUZZ_CI_SECONDS) $(FUZZ_TARGETS)
