@@ -603,7 +603,76 @@ class H5Id {
   herr_t (*close_)(hid_t) = nullptr;
 };
 
+// Little-endian unsigned of `n` bytes (HDF5's offsets and lengths) at `at` of `bytes`.
+uint64_t LittleEndian(std::string_view bytes, size_t at, size_t n) {
+  uint64_t v = 0;
+  for (size_t i = n; i-- > 0;) v = (v << 8) | static_cast<unsigned char>(bytes[at + i]);
+  return v;
+}
+
+// `n` bytes of `in` at `offset` into `out`; false when the file is shorter.
+bool ReadAt(std::ifstream& in, uint64_t offset, size_t n, std::string* out) {
+  out->assign(n, '\0');
+  in.clear();
+  in.seekg(static_cast<std::streamoff>(offset));
+  in.read(out->data(), static_cast<std::streamsize>(n));
+  return in.gcount() == static_cast<std::streamsize>(n);
+}
+
+// HDF5 1.10 reads a local heap's free list without checking it for loops: a list that comes
+// back to a block it passed allocates list nodes until memory runs out (fuzz_nyu_mat73: 8 GB
+// from a 27 KB file, inside H5Lexists). Every variable name of a MAT v7.3 file is looked up in the
+// root group's local heap, so its free list is walked here first, from the superblock (version
+// 0 or 1, the ones with a root symbol table entry; MATLAB writes version 0) to the root entry's
+// cached heap address. Anything this walk cannot follow is left to HDF5, which refuses
+// out-of-range blocks itself; only a loop is refused here. Other groups' heaps (#refs#) are not
+// walked.
+Status CheckRootHeapFreeList(const std::string& path, uint64_t file_size) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::OK();  // HDF5 reports what it cannot open
+  std::string b;
+  // The superblock is at 0, 512, 1024, 2048, ... (after a user block; MATLAB's is 512 bytes).
+  uint64_t sb = 0;
+  for (;; sb = sb == 0 ? 512 : sb * 2) {
+    if (sb + 8 > file_size) return Status::OK();
+    if (ReadAt(in, sb, 8, &b) && b == std::string_view("\x89HDF\r\n\x1a\n", 8)) break;
+  }
+  if (!ReadAt(in, sb, 24, &b)) return Status::OK();
+  const int version = static_cast<unsigned char>(b[8]);
+  const size_t so = static_cast<unsigned char>(b[13]), sl = static_cast<unsigned char>(b[14]);
+  if (version > 1 || (so != 2 && so != 4 && so != 8) || (sl != 2 && sl != 4 && sl != 8))
+    return Status::OK();
+  // Base address, free-space, end-of-file and driver addresses, then the root entry: link name
+  // offset, object header address, cache type (4), reserved (4), scratch (B-tree, heap).
+  const uint64_t fields = sb + 24 + (version == 1 ? 4 : 0);
+  if (!ReadAt(in, fields, 4 * so + 2 * so + 8 + 2 * so, &b)) return Status::OK();
+  const uint64_t base = LittleEndian(b, 0, so);
+  const uint32_t cache_type = static_cast<uint32_t>(LittleEndian(b, 6 * so, 4));
+  if (cache_type != 1) return Status::OK();
+  const uint64_t heap = base + LittleEndian(b, 6 * so + 8 + so, so);
+  if (heap < base || !ReadAt(in, heap, 8 + 3 * sl + so, &b) || b.compare(0, 4, "HEAP") != 0)
+    return Status::OK();
+  const uint64_t data_size = LittleEndian(b, 8, sl);
+  uint64_t block = LittleEndian(b, 8 + sl, sl);
+  const uint64_t data = base + LittleEndian(b, 8 + 2 * sl, so);
+  constexpr uint64_t kEnd = 1;  // HDF5's end of the free list on disk (H5HL_FREE_NULL)
+  std::set<uint64_t> seen;
+  while (block != kEnd && block < data_size && data + block + 2 * sl <= file_size) {
+    if (!seen.insert(block).second)
+      return Error(StatusCode::kCorruption, Where{path},
+                   "the root group's local heap (at byte " + std::to_string(heap) +
+                       ") has a free list that loops back to offset " + std::to_string(block) +
+                       " (corrupt file; HDF5 would allocate without end)");
+    if (!ReadAt(in, data + block, 2 * sl, &b)) return Status::OK();
+    block = LittleEndian(b, 0, sl);
+  }
+  return Status::OK();
+}
+
 StatusOr<H5Id> OpenMat73(const std::string& path, const MatioCall& call) {
+  std::error_code ec;
+  const uint64_t file_size = std::filesystem::file_size(path, ec);
+  if (!ec) HS_RETURN_IF_ERROR(CheckRootHeapFreeList(path, file_size));
   // HDF5 finds the superblock after MATLAB's 512-byte user block by itself.
   H5Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), &H5Fclose);
   if (!file.valid()) {

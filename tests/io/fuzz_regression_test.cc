@@ -20,6 +20,9 @@
 //   nyu_mat73/heap-overread-in-H5Dread-images.mat  a chunked 'images' whose index claims
 //                                         4274147429 bytes: HDF5 read 4 bytes past a buffer of
 //                                         its own (ASan heap-buffer-overflow under H5Dread)
+//   nyu_mat73/root-heap-free-list-loop.mat  the root group's local heap with a free list that
+//                                         comes back to itself: HDF5 1.10 allocated list nodes
+//                                         without end (8 GB in a minute, libFuzzer's OOM)
 // Thread-safety: single-threaded test bodies.
 #include <gtest/gtest.h>
 
@@ -129,6 +132,13 @@ TEST(FuzzRegressionTest, SunDepthPointsFarOffTheImage) {
   EXPECT_EQ(cv::countNonZero(frame->depth_mm), 1);
   std::error_code ec;
   fs::remove_all(dir, ec);
+}
+
+TEST(FuzzRegressionTest, Mat73RootHeapFreeListThatLoops) {
+  const std::string path = Input("nyu_mat73/root-heap-free-list-loop.mat");
+  auto reader = NyuMatReader::Open(path);
+  ExpectCleanError(reader.status(), path, "free list that loops");
+  EXPECT_TRUE(reader.status().IsCorruption()) << reader.status().ToString();
 }
 
 TEST(FuzzRegressionTest, Mat73FrameArrayWithADamagedChunkIndex) {
