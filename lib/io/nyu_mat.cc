@@ -603,76 +603,142 @@ class H5Id {
   herr_t (*close_)(hid_t) = nullptr;
 };
 
-// Little-endian unsigned of `n` bytes (HDF5's offsets and lengths) at `at` of `bytes`.
-uint64_t LittleEndian(std::string_view bytes, size_t at, size_t n) {
-  uint64_t v = 0;
-  for (size_t i = n; i-- > 0;) v = (v << 8) | static_cast<unsigned char>(bytes[at + i]);
-  return v;
-}
-
-// `n` bytes of `in` at `offset` into `out`; false when the file is shorter.
-bool ReadAt(std::ifstream& in, uint64_t offset, size_t n, std::string* out) {
-  out->assign(n, '\0');
-  in.clear();
-  in.seekg(static_cast<std::streamoff>(offset));
-  in.read(out->data(), static_cast<std::streamsize>(n));
-  return in.gcount() == static_cast<std::streamsize>(n);
-}
-
 // HDF5 1.10 reads a local heap's free list without checking it for loops: a list that comes
 // back to a block it passed allocates list nodes until memory runs out (fuzz_nyu_mat73: 8 GB
-// from a 27 KB file, inside H5Lexists). Every variable name of a MAT v7.3 file is looked up in the
-// root group's local heap, so its free list is walked here first, from the superblock (version
-// 0 or 1, the ones with a root symbol table entry; MATLAB writes version 0) to the root entry's
-// cached heap address. Anything this walk cannot follow is left to HDF5, which refuses
-// out-of-range blocks itself; only a loop is refused here. Other groups' heaps (#refs#) are not
-// walked.
-Status CheckRootHeapFreeList(const std::string& path, uint64_t file_size) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::OK();  // HDF5 reports what it cannot open
-  std::string b;
-  // The superblock is at 0, 512, 1024, 2048, ... (after a user block; MATLAB's is 512 bytes).
-  uint64_t sb = 0;
-  for (;; sb = sb == 0 ? 512 : sb * 2) {
-    if (sb + 8 > file_size) return Status::OK();
-    if (ReadAt(in, sb, 8, &b) && b == std::string_view("\x89HDF\r\n\x1a\n", 8)) break;
+// from a 27 KB file, inside H5Lexists). So the groups' heaps are walked here first: from the
+// superblock (version 0 or 1, the ones with a root symbol table entry; MATLAB writes version 0)
+// to the root group's cached B-tree and heap, and through the B-tree's symbol nodes to every
+// subgroup whose entry caches them too (#refs#, which holds the cells' strings). Anything the
+// walk cannot follow is left to HDF5, which refuses out-of-range blocks itself; only a loop is
+// refused here, so no file HDF5 reads is refused. The walk is capped in nodes.
+class HeapLoopCheck {
+ public:
+  HeapLoopCheck(const std::string& path, uint64_t file_size)
+      : path_(path), file_size_(file_size), in_(path, std::ios::binary) {}
+
+  Status Run() {
+    if (!in_) return Status::OK();  // HDF5 reports what it cannot open
+    // The superblock is at 0, 512, 1024, 2048, ... (after a user block; MATLAB's is 512 bytes).
+    uint64_t sb = 0;
+    for (;; sb = sb == 0 ? 512 : sb * 2) {
+      if (sb + 8 > file_size_) return Status::OK();
+      if (Read(sb, 8) && b_ == std::string_view("\x89HDF\r\n\x1a\n", 8)) break;
+    }
+    if (!Read(sb, 24)) return Status::OK();
+    const int version = static_cast<unsigned char>(b_[8]);
+    so_ = static_cast<unsigned char>(b_[13]);
+    sl_ = static_cast<unsigned char>(b_[14]);
+    if (version > 1 || (so_ != 4 && so_ != 8) || (sl_ != 4 && sl_ != 8)) return Status::OK();
+    // Base, free-space, end-of-file and driver addresses, then the root's symbol table entry.
+    const uint64_t fields = sb + 24 + (version == 1 ? 4 : 0);
+    if (!Read(fields, 4 * so_ + EntrySize())) return Status::OK();
+    base_ = Le(0, so_);
+    uint64_t btree = 0, heap = 0;
+    if (!CachedGroup(4 * so_, &btree, &heap)) return Status::OK();
+    return Group(btree, heap, 0);
   }
-  if (!ReadAt(in, sb, 24, &b)) return Status::OK();
-  const int version = static_cast<unsigned char>(b[8]);
-  const size_t so = static_cast<unsigned char>(b[13]), sl = static_cast<unsigned char>(b[14]);
-  if (version > 1 || (so != 2 && so != 4 && so != 8) || (sl != 2 && sl != 4 && sl != 8))
-    return Status::OK();
-  // Base address, free-space, end-of-file and driver addresses, then the root entry: link name
-  // offset, object header address, cache type (4), reserved (4), scratch (B-tree, heap).
-  const uint64_t fields = sb + 24 + (version == 1 ? 4 : 0);
-  if (!ReadAt(in, fields, 4 * so + 2 * so + 8 + 2 * so, &b)) return Status::OK();
-  const uint64_t base = LittleEndian(b, 0, so);
-  const uint32_t cache_type = static_cast<uint32_t>(LittleEndian(b, 6 * so, 4));
-  if (cache_type != 1) return Status::OK();
-  const uint64_t heap = base + LittleEndian(b, 6 * so + 8 + so, so);
-  if (heap < base || !ReadAt(in, heap, 8 + 3 * sl + so, &b) || b.compare(0, 4, "HEAP") != 0)
-    return Status::OK();
-  const uint64_t data_size = LittleEndian(b, 8, sl);
-  uint64_t block = LittleEndian(b, 8 + sl, sl);
-  const uint64_t data = base + LittleEndian(b, 8 + 2 * sl, so);
-  constexpr uint64_t kEnd = 1;  // HDF5's end of the free list on disk (H5HL_FREE_NULL)
-  std::set<uint64_t> seen;
-  while (block != kEnd && block < data_size && data + block + 2 * sl <= file_size) {
-    if (!seen.insert(block).second)
-      return Error(StatusCode::kCorruption, Where{path},
-                   "the root group's local heap (at byte " + std::to_string(heap) +
-                       ") has a free list that loops back to offset " + std::to_string(block) +
-                       " (corrupt file; HDF5 would allocate without end)");
-    if (!ReadAt(in, data + block, 2 * sl, &b)) return Status::OK();
-    block = LittleEndian(b, 0, sl);
+
+ private:
+  static constexpr uint64_t kFreeEnd = 1;  // HDF5's end of a free list on disk (H5HL_FREE_NULL)
+  static constexpr int kMaxDepth = 16;
+  static constexpr int kMaxNodes = 100000;
+
+  size_t EntrySize() const { return 2 * so_ + 8 + 16; }
+  uint64_t Le(size_t at, size_t n) const {
+    uint64_t v = 0;
+    for (size_t i = n; i-- > 0;) v = (v << 8) | static_cast<unsigned char>(b_[at + i]);
+    return v;
   }
-  return Status::OK();
-}
+  bool Read(uint64_t offset, size_t n) {
+    if (offset > file_size_ || n > file_size_ - offset || ++reads_ > kMaxNodes) return false;
+    b_.assign(n, '\0');
+    in_.clear();
+    in_.seekg(static_cast<std::streamoff>(offset));
+    in_.read(b_.data(), static_cast<std::streamsize>(n));
+    return in_.gcount() == static_cast<std::streamsize>(n);
+  }
+  // A symbol table entry at `at` of b_: link name offset, object header address, cache type,
+  // reserved, scratch pad (for cache type 1: the group's B-tree and heap addresses).
+  bool CachedGroup(size_t at, uint64_t* btree, uint64_t* heap) const {
+    if (Le(at + 2 * so_, 4) != 1) return false;
+    *btree = base_ + Le(at + 2 * so_ + 8, so_);
+    *heap = base_ + Le(at + 2 * so_ + 8 + so_, so_);
+    return true;
+  }
+
+  Status Group(uint64_t btree, uint64_t heap, int depth) {
+    if (depth > kMaxDepth || !groups_.insert(btree).second) return Status::OK();
+    HS_RETURN_IF_ERROR(Heap(heap));
+    return Node(btree, depth, 0);
+  }
+
+  // A local heap: "HEAP", version 0, data segment size, free list head, data segment address.
+  Status Heap(uint64_t heap) {
+    if (!Read(heap, 8 + 2 * sl_ + so_) || b_.compare(0, 4, "HEAP") != 0) return Status::OK();
+    const uint64_t data_size = Le(8, sl_), data = base_ + Le(8 + 2 * sl_, so_);
+    std::set<uint64_t> seen;
+    uint64_t block = Le(8 + sl_, sl_);
+    while (block != kFreeEnd && block < data_size && Read(data + block, 2 * sl_)) {
+      if (!seen.insert(block).second)
+        return Error(StatusCode::kCorruption, Where{path_},
+                     "a group's local heap (at byte " + std::to_string(heap) +
+                         ") has a free list that loops back to offset " + std::to_string(block) +
+                         " (corrupt file; HDF5 would allocate without end)");
+      block = Le(0, sl_);
+    }
+    return Status::OK();
+  }
+
+  // A group B-tree node ("TREE", type 0): children are nodes below level 0, symbol nodes at it.
+  Status Node(uint64_t node, int depth, int level_depth) {
+    if (level_depth > kMaxDepth || !nodes_.insert(node).second) return Status::OK();
+    if (!Read(node, 8 + 2 * so_) || b_.compare(0, 4, "TREE") != 0 || b_[4] != 0)
+      return Status::OK();
+    const int level = static_cast<unsigned char>(b_[5]);
+    const uint64_t entries = Le(6, 2);
+    const uint64_t first = node + 8 + 2 * so_;
+    if (!Read(first, sl_ + entries * (so_ + sl_))) return Status::OK();
+    std::vector<uint64_t> children;
+    for (uint64_t i = 0; i < entries; ++i) children.push_back(base_ + Le(sl_ + i * (so_ + sl_), so_));
+    for (uint64_t child : children) {
+      if (level > 0) {
+        HS_RETURN_IF_ERROR(Node(child, depth, level_depth + 1));
+      } else {
+        HS_RETURN_IF_ERROR(Symbols(child, depth));
+      }
+    }
+    return Status::OK();
+  }
+
+  // A symbol node ("SNOD", version 1): its entries; the subgroups among them are walked.
+  Status Symbols(uint64_t snod, int depth) {
+    if (!nodes_.insert(snod).second || !Read(snod, 8) || b_.compare(0, 4, "SNOD") != 0)
+      return Status::OK();
+    const uint64_t count = Le(6, 2);
+    if (!Read(snod + 8, count * EntrySize())) return Status::OK();
+    std::vector<std::pair<uint64_t, uint64_t>> groups;
+    for (uint64_t i = 0; i < count; ++i) {
+      uint64_t btree = 0, heap = 0;
+      if (CachedGroup(i * EntrySize(), &btree, &heap)) groups.emplace_back(btree, heap);
+    }
+    for (const auto& [btree, heap] : groups) HS_RETURN_IF_ERROR(Group(btree, heap, depth + 1));
+    return Status::OK();
+  }
+
+  const std::string& path_;
+  const uint64_t file_size_;
+  std::ifstream in_;
+  std::string b_;
+  size_t so_ = 8, sl_ = 8;
+  uint64_t base_ = 0;
+  int reads_ = 0;
+  std::set<uint64_t> groups_, nodes_;
+};
 
 StatusOr<H5Id> OpenMat73(const std::string& path, const MatioCall& call) {
   std::error_code ec;
   const uint64_t file_size = std::filesystem::file_size(path, ec);
-  if (!ec) HS_RETURN_IF_ERROR(CheckRootHeapFreeList(path, file_size));
+  if (!ec) HS_RETURN_IF_ERROR(HeapLoopCheck(path, file_size).Run());
   // HDF5 finds the superblock after MATLAB's 512-byte user block by itself.
   H5Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), &H5Fclose);
   if (!file.valid()) {

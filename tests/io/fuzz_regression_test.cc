@@ -23,6 +23,8 @@
 //   nyu_mat73/root-heap-free-list-loop.mat  the root group's local heap with a free list that
 //                                         comes back to itself: HDF5 1.10 allocated list nodes
 //                                         without end (8 GB in a minute, libFuzzer's OOM)
+//   nyu_mat73/refs-heap-free-list-loop.mat  the same loop made by hand in the #refs# group's
+//                                         heap (the cells' strings) of a writer-made file
 // Thread-safety: single-threaded test bodies.
 #include <gtest/gtest.h>
 
@@ -134,11 +136,14 @@ TEST(FuzzRegressionTest, SunDepthPointsFarOffTheImage) {
   fs::remove_all(dir, ec);
 }
 
-TEST(FuzzRegressionTest, Mat73RootHeapFreeListThatLoops) {
-  const std::string path = Input("nyu_mat73/root-heap-free-list-loop.mat");
-  auto reader = NyuMatReader::Open(path);
-  ExpectCleanError(reader.status(), path, "free list that loops");
-  EXPECT_TRUE(reader.status().IsCorruption()) << reader.status().ToString();
+TEST(FuzzRegressionTest, Mat73GroupHeapFreeListThatLoops) {
+  for (const char* name : {"nyu_mat73/root-heap-free-list-loop.mat",
+                           "nyu_mat73/refs-heap-free-list-loop.mat"}) {
+    const std::string path = Input(name);
+    auto reader = NyuMatReader::Open(path);
+    ExpectCleanError(reader.status(), path, "free list that loops");
+    EXPECT_TRUE(reader.status().IsCorruption()) << reader.status().ToString();
+  }
 }
 
 TEST(FuzzRegressionTest, Mat73FrameArrayWithADamagedChunkIndex) {
