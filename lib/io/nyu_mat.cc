@@ -603,17 +603,20 @@ class H5Id {
   herr_t (*close_)(hid_t) = nullptr;
 };
 
-// HDF5 1.10 reads a local heap's free list without checking it for loops: a list that comes
-// back to a block it passed allocates list nodes until memory runs out (fuzz_nyu_mat73: 8 GB
-// from a 27 KB file, inside H5Lexists). So the groups' heaps are walked here first: from the
-// superblock (version 0 or 1, the ones with a root symbol table entry; MATLAB writes version 0)
-// to the root group's cached B-tree and heap, and through the B-tree's symbol nodes to every
-// subgroup whose entry caches them too (#refs#, which holds the cells' strings). Anything the
-// walk cannot follow is left to HDF5, which refuses out-of-range blocks itself; only a loop is
-// refused here, so no file HDF5 reads is refused. The walk is capped in nodes.
-class HeapLoopCheck {
+// HDF5 1.10 trusts parts of a file's metadata that a damaged file gets wrong, and fuzzing found
+// two that cost more than an error: a local heap's free list that comes back to a block it
+// passed (HDF5 allocates list nodes until memory runs out: 8 GB from a 27 KB file, inside
+// H5Lexists), and an attribute message whose name, datatype and dataspace are longer than the
+// message (HDF5 decodes past it, into freed or foreign memory: ASan reports under H5Aexists). So
+// the metadata is walked here first: from the superblock (version 0 or 1, the ones with a root
+// symbol table entry; MATLAB writes version 0) to the root group's cached B-tree and heap, through
+// the B-tree's symbol nodes to every object's header (version 1, and its continuation chunks)
+// and to every subgroup whose entry caches its B-tree and heap (#refs#, which holds the cells'
+// strings). Anything the walk cannot follow is left to HDF5, which refuses it or not as before;
+// only what the format forbids is refused here, so no valid file is. The walk is capped in reads.
+class H5MetadataCheck {
  public:
-  HeapLoopCheck(const std::string& path, uint64_t file_size)
+  H5MetadataCheck(const std::string& path, uint64_t file_size)
       : path_(path), file_size_(file_size), in_(path, std::ios::binary) {}
 
   Status Run() {
@@ -633,15 +636,18 @@ class HeapLoopCheck {
     const uint64_t fields = sb + 24 + (version == 1 ? 4 : 0);
     if (!Read(fields, 4 * so_ + EntrySize())) return Status::OK();
     base_ = Le(0, so_);
+    const uint64_t root_header = base_ + Le(4 * so_ + so_, so_);
     uint64_t btree = 0, heap = 0;
-    if (!CachedGroup(4 * so_, &btree, &heap)) return Status::OK();
-    return Group(btree, heap, 0);
+    const bool cached = CachedGroup(4 * so_, &btree, &heap);
+    HS_RETURN_IF_ERROR(Header(root_header));
+    return cached ? Group(btree, heap, 0) : Status::OK();
   }
 
  private:
   static constexpr uint64_t kFreeEnd = 1;  // HDF5's end of a free list on disk (H5HL_FREE_NULL)
   static constexpr int kMaxDepth = 16;
   static constexpr int kMaxNodes = 100000;
+  static constexpr size_t kMaxChunks = 64;
 
   size_t EntrySize() const { return 2 * so_ + 8 + 16; }
   uint64_t Le(size_t at, size_t n) const {
@@ -717,11 +723,62 @@ class HeapLoopCheck {
     const uint64_t count = Le(6, 2);
     if (!Read(snod + 8, count * EntrySize())) return Status::OK();
     std::vector<std::pair<uint64_t, uint64_t>> groups;
+    std::vector<uint64_t> headers;
     for (uint64_t i = 0; i < count; ++i) {
+      headers.push_back(base_ + Le(i * EntrySize() + so_, so_));
       uint64_t btree = 0, heap = 0;
       if (CachedGroup(i * EntrySize(), &btree, &heap)) groups.emplace_back(btree, heap);
     }
+    for (uint64_t header : headers) HS_RETURN_IF_ERROR(Header(header));
     for (const auto& [btree, heap] : groups) HS_RETURN_IF_ERROR(Group(btree, heap, depth + 1));
+    return Status::OK();
+  }
+
+  // A version 1 object header: version, reserved, message count (2), reference count (4), size
+  // of the first chunk (4), padding (4), then the chunk; continuation messages name the others.
+  Status Header(uint64_t header) {
+    if (!headers_.insert(header).second || !Read(header, 16) || b_[0] != 1) return Status::OK();
+    std::vector<std::pair<uint64_t, uint64_t>> chunks{{header + 16, Le(8, 4)}};
+    for (size_t c = 0; c < chunks.size() && c < kMaxChunks; ++c)
+      HS_RETURN_IF_ERROR(Chunk(header, chunks[c].first, chunks[c].second, &chunks));
+    return Status::OK();
+  }
+
+  // The messages of one chunk: type (2), size (2), flags (1), reserved (3), then the message.
+  Status Chunk(uint64_t header, uint64_t at, uint64_t size,
+               std::vector<std::pair<uint64_t, uint64_t>>* chunks) {
+    if (!Read(at, size)) return Status::OK();
+    const std::string chunk = b_;
+    for (size_t p = 0; p + 8 <= chunk.size();) {
+      b_ = chunk;
+      const uint64_t type = Le(p, 2), length = Le(p + 2, 2);
+      const size_t body = p + 8;
+      if (length > chunk.size() - body) return Status::OK();  // HDF5 refuses it itself
+      if (type == 0x0c) HS_RETURN_IF_ERROR(Attribute(header, chunk.substr(body, length)));
+      if (type == 0x10 && length >= so_ + sl_)
+        chunks->emplace_back(base_ + Le(body, so_), Le(body + so_, sl_));
+      p = body + length;
+    }
+    return Status::OK();
+  }
+
+  // An attribute message: version, flags (reserved in 1), the sizes of its name, datatype and
+  // dataspace (2 each), an encoding byte in version 3, then the three (each padded to 8 bytes
+  // in version 1), then the value. The three must fit in the message.
+  Status Attribute(uint64_t header, const std::string& message) {
+    if (message.size() < 8) return Status::OK();
+    b_ = message;
+    const int version = static_cast<unsigned char>(b_[0]);
+    if (version < 1 || version > 3) return Status::OK();
+    const auto padded = [version](uint64_t n) { return version == 1 ? (n + 7) / 8 * 8 : n; };
+    const uint64_t need = (version == 3 ? 9 : 8) + padded(Le(2, 2)) + padded(Le(4, 2)) +
+                          padded(Le(6, 2));
+    if (need > message.size())
+      return Error(StatusCode::kCorruption, Where{path_},
+                   "the object header at byte " + std::to_string(header) +
+                       " has an attribute whose name, datatype and dataspace take " +
+                       std::to_string(need) + " bytes of a " + std::to_string(message.size()) +
+                       "-byte message (corrupt file)");
     return Status::OK();
   }
 
@@ -732,13 +789,13 @@ class HeapLoopCheck {
   size_t so_ = 8, sl_ = 8;
   uint64_t base_ = 0;
   int reads_ = 0;
-  std::set<uint64_t> groups_, nodes_;
+  std::set<uint64_t> groups_, nodes_, headers_;
 };
 
 StatusOr<H5Id> OpenMat73(const std::string& path, const MatioCall& call) {
   std::error_code ec;
   const uint64_t file_size = std::filesystem::file_size(path, ec);
-  if (!ec) HS_RETURN_IF_ERROR(HeapLoopCheck(path, file_size).Run());
+  if (!ec) HS_RETURN_IF_ERROR(H5MetadataCheck(path, file_size).Run());
   // HDF5 finds the superblock after MATLAB's 512-byte user block by itself.
   H5Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), &H5Fclose);
   if (!file.valid()) {

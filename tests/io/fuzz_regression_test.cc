@@ -25,6 +25,10 @@
 //                                         without end (8 GB in a minute, libFuzzer's OOM)
 //   nyu_mat73/refs-heap-free-list-loop.mat  the same loop made by hand in the #refs# group's
 //                                         heap (the cells' strings) of a writer-made file
+//   nyu_mat73/attr-longer-than-message-{1,2,3}.mat  an attribute message (MATLAB_class) whose
+//                                         dataspace is longer than the message: HDF5 decoded past
+//                                         it (ASan heap-buffer-overflow and heap-use-after-free
+//                                         in memcpy under H5Aexists)
 // Thread-safety: single-threaded test bodies.
 #include <gtest/gtest.h>
 
@@ -143,6 +147,19 @@ TEST(FuzzRegressionTest, Mat73GroupHeapFreeListThatLoops) {
     auto reader = NyuMatReader::Open(path);
     ExpectCleanError(reader.status(), path, "free list that loops");
     EXPECT_TRUE(reader.status().IsCorruption()) << reader.status().ToString();
+  }
+}
+
+TEST(FuzzRegressionTest, Mat73AttributeLongerThanItsMessage) {
+  for (const char* name : {"nyu_mat73/attr-longer-than-message-1.mat",
+                           "nyu_mat73/attr-longer-than-message-2.mat",
+                           "nyu_mat73/attr-longer-than-message-3.mat"}) {
+    const std::string path = Input(name);
+    auto reader = NyuMatReader::Open(path);
+    ExpectCleanError(reader.status(), path, "has an attribute whose name, datatype and dataspace");
+    EXPECT_TRUE(reader.status().IsCorruption()) << reader.status().ToString();
+    auto names = ReadCellStrings(path, "names");
+    ExpectCleanError(names.status(), path, "attribute");
   }
 }
 
