@@ -635,7 +635,9 @@ class H5MetadataCheck {
     // Base, free-space, end-of-file and driver addresses, then the root's symbol table entry.
     const uint64_t fields = sb + 24 + (version == 1 ? 4 : 0);
     if (!Read(fields, 4 * so_ + EntrySize())) return Status::OK();
-    base_ = Le(0, so_);
+    // Addresses count from the superblock: HDF5 takes its position as the base address when
+    // the stored base address says otherwise.
+    base_ = sb;
     const uint64_t root_header = base_ + Le(4 * so_ + so_, so_);
     uint64_t btree = 0, heap = 0;
     const bool cached = CachedGroup(4 * so_, &btree, &heap);
@@ -754,6 +756,13 @@ class H5MetadataCheck {
       const uint64_t type = Le(p, 2), length = Le(p + 2, 2);
       const size_t body = p + 8;
       if (length > chunk.size() - body) return Status::OK();  // HDF5 refuses it itself
+      // Version 1 pads every message to a multiple of 8 bytes; HDF5 does not check, and decodes
+      // the messages after a misaligned one from the wrong bytes.
+      if (length % 8 != 0)
+        return Error(StatusCode::kCorruption, Where{path_},
+                     "the object header at byte " + std::to_string(header) + " has a message of " +
+                         std::to_string(length) +
+                         " bytes, not a multiple of 8 as version 1 requires (corrupt file)");
       if (type == 0x0c) HS_RETURN_IF_ERROR(Attribute(header, chunk.substr(body, length)));
       if (type == 0x10 && length >= so_ + sl_)
         chunks->emplace_back(base_ + Le(body, so_), Le(body + so_, sl_));

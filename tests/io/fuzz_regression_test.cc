@@ -29,6 +29,10 @@
 //                                         dataspace is longer than the message: HDF5 decoded past
 //                                         it (ASan heap-buffer-overflow and heap-use-after-free
 //                                         in memcpy under H5Aexists)
+//   nyu_mat73/message-not-a-multiple-of-8.mat  a stored base address that is not the superblock's
+//                                         place (HDF5 uses the place; the walk followed the
+//                                         stored one and checked nothing), and a 53-byte
+//                                         attribute message: ASan heap-buffer-overflow, same path
 // Thread-safety: single-threaded test bodies.
 #include <gtest/gtest.h>
 
@@ -161,6 +165,13 @@ TEST(FuzzRegressionTest, Mat73AttributeLongerThanItsMessage) {
     auto names = ReadCellStrings(path, "names");
     ExpectCleanError(names.status(), path, "attribute");
   }
+}
+
+TEST(FuzzRegressionTest, Mat73MessageNotPaddedToEightBytes) {
+  const std::string path = Input("nyu_mat73/message-not-a-multiple-of-8.mat");
+  auto reader = NyuMatReader::Open(path);
+  ExpectCleanError(reader.status(), path, "not a multiple of 8");
+  EXPECT_TRUE(reader.status().IsCorruption()) << reader.status().ToString();
 }
 
 TEST(FuzzRegressionTest, Mat73FrameArrayWithADamagedChunkIndex) {
