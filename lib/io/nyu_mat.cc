@@ -1070,6 +1070,45 @@ Status ReadH5FrameSlab(const H5Var& var, size_t frame_dim, int index, hid_t memt
                  "the index claims " + std::to_string(stored) + " bytes of data in a file of " +
                      std::to_string(file_size) + " (corrupt?)");
   }
+  // Unchunked (contiguous or compact) data must be stored in exactly its elements' bytes: HDF5
+  // 1.10 reads a compact array's elements from its message without checking that the message
+  // holds them all (fuzz_nyu_mat73: SEGV under H5D__select_read).
+  {
+    H5Id plist(H5Dget_create_plist(var.object.get()), &H5Pclose);
+    H5Id type(H5Dget_type(var.object.get()), &H5Tclose);
+    const H5D_layout_t layout = plist.valid() ? H5Pget_layout(plist.get()) : H5D_LAYOUT_ERROR;
+    if (layout == H5D_CHUNKED) {
+      // A chunk larger than the array and than any chunk a writer picks (MATLAB's are within
+      // the array; h5py's under 1 MiB): HDF5 1.10 reads a chunk that decodes to fewer bytes than
+      // its shape past the decoded end (fuzz_nyu_mat73: SEGV under H5D__select_read).
+      constexpr uint64_t kMaxChunkBytes = uint64_t{4} << 20;
+      const int rank_h5 = static_cast<int>(rank);
+      std::vector<hsize_t> chunk(rank);
+      if (H5Pget_chunk(plist.get(), rank_h5, chunk.data()) != rank_h5)
+        return MatioFailure(StatusCode::kCorruption, where, "cannot read the chunk shape", call);
+      const uint64_t type_size = type.valid() ? H5Tget_size(type.get()) : 0;
+      long double chunk_bytes = static_cast<long double>(type_size), array_bytes = chunk_bytes;
+      for (size_t k = 0; k < rank; ++k) {
+        chunk_bytes *= static_cast<long double>(chunk[k]);
+        array_bytes *= static_cast<long double>(var.dims[rank - 1 - k]);
+      }
+      if (chunk_bytes > std::max<long double>(array_bytes, kMaxChunkBytes))
+        return Error(StatusCode::kCorruption, where,
+                     "chunks of " + std::to_string(static_cast<uint64_t>(chunk_bytes)) +
+                         " bytes for an array of " +
+                         std::to_string(static_cast<uint64_t>(array_bytes)) + " (corrupt?)");
+    }
+    if (layout == H5D_COMPACT || layout == H5D_CONTIGUOUS) {
+      uint64_t elements = type.valid() ? H5Tget_size(type.get()) : 0;
+      for (size_t d : var.dims) elements = d != 0 && elements > UINT64_MAX / d ? 0 : elements * d;
+      if (elements == 0 || stored != elements) {
+        return Error(StatusCode::kCorruption, where,
+                     std::string(layout == H5D_COMPACT ? "compact" : "contiguous") +
+                         " data of " + std::to_string(stored) + " bytes, its shape needs " +
+                         std::to_string(elements) + " (corrupt?)");
+      }
+    }
+  }
   H5Id file_space(H5Dget_space(var.object.get()), &H5Sclose);
   H5Id memory_space(H5Screate_simple(static_cast<int>(rank), count.data(), nullptr), &H5Sclose);
   if (!file_space.valid() || !memory_space.valid() ||

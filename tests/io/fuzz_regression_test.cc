@@ -33,6 +33,9 @@
 //                                         place (HDF5 uses the place; the walk followed the
 //                                         stored one and checked nothing), and a 53-byte
 //                                         attribute message: ASan heap-buffer-overflow, same path
+//   nyu_mat73/chunk-larger-than-array.mat  rawDepths (1x4x3, zlib) in chunks of 1x4x16121858:
+//                                         the chunk decodes to 48 bytes, HDF5 read its shape's
+//                                         worth (ASan SEGV under H5D__select_read)
 // Thread-safety: single-threaded test bodies.
 #include <gtest/gtest.h>
 
@@ -172,6 +175,17 @@ TEST(FuzzRegressionTest, Mat73MessageNotPaddedToEightBytes) {
   auto reader = NyuMatReader::Open(path);
   ExpectCleanError(reader.status(), path, "not a multiple of 8");
   EXPECT_TRUE(reader.status().IsCorruption()) << reader.status().ToString();
+}
+
+TEST(FuzzRegressionTest, Mat73ChunkLargerThanTheArray) {
+  const std::string path = Input("nyu_mat73/chunk-larger-than-array.mat");
+  auto reader = NyuMatReader::Open(path);  // the layout is legal; the frame read must refuse
+  ASSERT_TRUE(reader.ok()) << reader.status().ToString();
+  NyuImage frame;
+  const Status s = reader->ReadFrameInto(0, &frame);
+  ExpectCleanError(s, path, "rawDepths");
+  EXPECT_TRUE(s.IsCorruption()) << s.ToString();
+  EXPECT_NE(s.ToString().find("chunks of"), std::string::npos) << s.ToString();
 }
 
 TEST(FuzzRegressionTest, Mat73FrameArrayWithADamagedChunkIndex) {
