@@ -31,7 +31,7 @@ DEB_PACKAGES := \
   libsvm-dev \
   liblinear-dev \
   libceres-dev \
-  libmatio-dev libhdf5-dev \
+  libmatio-dev libhdf5-dev zlib1g-dev \
   nlohmann-json3-dev \
   libgtest-dev libgmock-dev libbenchmark-dev \
   chromium fonts-dejavu-core \

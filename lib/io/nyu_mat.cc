@@ -12,6 +12,7 @@
 
 #include <hdf5.h>
 #include <matio.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <atomic>
@@ -1051,6 +1052,118 @@ StatusOr<std::vector<std::string>> ReadH5CellStrings(const H5Var& cell, const Wh
 }
 
 // One frame of an H x W (x C) x N dataset, as MATLAB column-major (y fastest) into `out`.
+// Reads the slab [start, start + count) (HDF5's dimension order) of a chunked array whose chunks
+// each hold one frame (one along the frame dimension, HDF5's first), chunk by chunk: the raw
+// chunk (H5Dread_chunk), inflated here when deflated, its decoded size checked against its
+// shape, its part of the slab copied out. HDF5's own chunk path does not check that a chunk
+// decodes to its shape and reads past the decoded end when it is shorter (fuzz_nyu_mat73).
+// Returns false, having read nothing that counts, when the array is outside what this handles
+// (other filters, a stored type other than `memtype`, chunks spanning frames or of over 64 MiB,
+// unallocated chunks); HDF5 then reads it.
+StatusOr<bool> ReadChunkedSlab(const H5Var& var, hid_t plist, hid_t type, hid_t memtype,
+                               const std::vector<hsize_t>& start,
+                               const std::vector<hsize_t>& count, void* out, uint64_t file_size,
+                               const Where& where, const MatioCall& call) {
+  constexpr uint64_t kMaxChunkBytes = uint64_t{64} << 20;
+  const hid_t id = var.object.get();
+  const size_t rank = start.size();
+  if (rank == 0 || H5Tequal(type, memtype) <= 0) return false;
+  const int filters = H5Pget_nfilters(plist);
+  bool deflate = false;
+  if (filters == 1) {
+    unsigned flags = 0;
+    size_t values = 0;
+    unsigned config = 0;
+    if (H5Pget_filter2(plist, 0, &flags, &values, nullptr, 0, nullptr, &config) !=
+        H5Z_FILTER_DEFLATE)
+      return false;
+    deflate = true;
+  } else if (filters != 0) {
+    return false;
+  }
+  std::vector<hsize_t> chunk(rank), dims(rank);
+  if (H5Pget_chunk(plist, static_cast<int>(rank), chunk.data()) != static_cast<int>(rank))
+    return false;
+  for (size_t k = 0; k < rank; ++k) dims[k] = var.dims[rank - 1 - k];
+  if (chunk[0] != 1 || count[0] != 1) return false;
+  const size_t element = H5Tget_size(type);
+  uint64_t chunk_bytes = element;
+  for (size_t k = 0; k < rank; ++k) {
+    if (chunk[k] == 0 || dims[k] == 0) return false;
+    chunk_bytes *= chunk[k];
+    if (chunk_bytes > kMaxChunkBytes) return false;
+  }
+  // Strides (in elements) of a chunk and of the slab, the last dimension fastest.
+  std::vector<uint64_t> chunk_stride(rank, 1), out_stride(rank, 1);
+  for (size_t k = rank - 1; k-- > 0;) {
+    chunk_stride[k] = chunk_stride[k + 1] * chunk[k + 1];
+    out_stride[k] = out_stride[k + 1] * count[k + 1];
+  }
+  std::vector<hsize_t> first(rank), last(rank), at(rank);
+  for (size_t k = 0; k < rank; ++k) {
+    first[k] = start[k] / chunk[k];
+    last[k] = (start[k] + count[k] - 1) / chunk[k];
+  }
+  std::string raw, decoded(deflate ? chunk_bytes : 0, '\0');
+  char* const dst = static_cast<char*>(out);
+  at = first;
+  for (;;) {
+    std::vector<hsize_t> origin(rank);
+    for (size_t k = 0; k < rank; ++k) origin[k] = at[k] * chunk[k];
+    hsize_t stored = 0;
+    if (H5Dget_chunk_storage_size(id, origin.data(), &stored) < 0 || stored == 0) return false;
+    if (stored > file_size) {
+      return Error(StatusCode::kCorruption, where,
+                   "a chunk claims " + std::to_string(stored) + " bytes in a file of " +
+                       std::to_string(file_size) + " (corrupt?)");
+    }
+    raw.resize(stored);
+    uint32_t mask = 0;
+    if (H5Dread_chunk(id, H5P_DEFAULT, origin.data(), &mask, raw.data()) < 0)
+      return MatioFailure(StatusCode::kCorruption, where, "cannot read a chunk", call);
+    const char* data = raw.data();
+    if (deflate && (mask & 1u) == 0) {
+      uLongf length = static_cast<uLongf>(chunk_bytes);
+      const int rc = uncompress(reinterpret_cast<Bytef*>(decoded.data()), &length,
+                                reinterpret_cast<const Bytef*>(raw.data()), raw.size());
+      if (rc != Z_OK || length != chunk_bytes) {
+        return Error(StatusCode::kCorruption, where,
+                     "a chunk of " + std::to_string(chunk_bytes) + " bytes does not inflate to " +
+                         "its shape (zlib: " + (rc == Z_OK ? "ends after " + std::to_string(length) + " bytes"
+                                                   : std::string(zError(rc))) + ")");
+      }
+      data = decoded.data();
+    } else if (raw.size() != chunk_bytes) {
+      return Error(StatusCode::kCorruption, where,
+                   "a chunk of " + std::to_string(raw.size()) + " bytes, its shape needs " +
+                       std::to_string(chunk_bytes));
+    }
+    // Copy the chunk's part of the slab, a run along the last dimension at a time.
+    std::vector<hsize_t> lo(rank), hi(rank), i(rank);
+    for (size_t k = 0; k < rank; ++k) {
+      lo[k] = std::max(start[k], origin[k]);
+      hi[k] = std::min({start[k] + count[k], origin[k] + chunk[k], dims[k]});
+    }
+    i = lo;
+    const size_t run = (hi[rank - 1] - lo[rank - 1]) * element;
+    for (;;) {
+      uint64_t from = 0, to = 0;
+      for (size_t k = 0; k < rank; ++k) {
+        from += (i[k] - origin[k]) * chunk_stride[k];
+        to += (i[k] - start[k]) * out_stride[k];
+      }
+      std::memcpy(dst + to * element, data + from * element, run);
+      size_t k = rank - 1;
+      while (k-- > 0 && ++i[k] == hi[k]) i[k] = lo[k];
+      if (k == static_cast<size_t>(-1)) break;
+    }
+    size_t k = rank;
+    while (k-- > 0 && ++at[k] > last[k]) at[k] = first[k];
+    if (k == static_cast<size_t>(-1)) break;
+  }
+  return true;
+}
+
 Status ReadH5FrameSlab(const H5Var& var, size_t frame_dim, int index, hid_t memtype, void* out,
                        const Where& where, const MatioCall& call) {
   const size_t rank = var.dims.size();
@@ -1107,6 +1220,12 @@ Status ReadH5FrameSlab(const H5Var& var, size_t frame_dim, int index, hid_t memt
                          " data of " + std::to_string(stored) + " bytes, its shape needs " +
                          std::to_string(elements) + " (corrupt?)");
       }
+    }
+    if (layout == H5D_CHUNKED && !size_error && plist.valid() && type.valid()) {
+      HS_ASSIGN_OR_RETURN(const bool read, ReadChunkedSlab(var, plist.get(), type.get(), memtype,
+                                                           start, count, out, file_size, where,
+                                                           call));
+      if (read) return Status::OK();
     }
   }
   H5Id file_space(H5Dget_space(var.object.get()), &H5Sclose);

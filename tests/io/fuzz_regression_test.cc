@@ -36,6 +36,10 @@
 //   nyu_mat73/chunk-larger-than-array.mat  rawDepths (1x4x3, zlib) in chunks of 1x4x16121858:
 //                                         the chunk decodes to 48 bytes, HDF5 read its shape's
 //                                         worth (ASan SEGV under H5D__select_read)
+//   nyu_mat73/chunk-decodes-short.mat     made by hand: a writer-made file whose rawDepths chunk
+//                                         shape says 1x4x3 where its chunks hold 1x4x2: HDF5
+//                                         returned the missing 16 bytes as whatever its buffer
+//                                         held, without an error
 // Thread-safety: single-threaded test bodies.
 #include <gtest/gtest.h>
 
@@ -186,6 +190,17 @@ TEST(FuzzRegressionTest, Mat73ChunkLargerThanTheArray) {
   ExpectCleanError(s, path, "rawDepths");
   EXPECT_TRUE(s.IsCorruption()) << s.ToString();
   EXPECT_NE(s.ToString().find("chunks of"), std::string::npos) << s.ToString();
+}
+
+TEST(FuzzRegressionTest, Mat73ChunkThatInflatesShortOfItsShape) {
+  const std::string path = Input("nyu_mat73/chunk-decodes-short.mat");
+  auto reader = NyuMatReader::Open(path);
+  ASSERT_TRUE(reader.ok()) << reader.status().ToString();
+  NyuImage frame;
+  const Status s = reader->ReadFrameInto(0, &frame);
+  ExpectCleanError(s, path, "rawDepths");
+  EXPECT_TRUE(s.IsCorruption()) << s.ToString();
+  EXPECT_NE(s.ToString().find("does not inflate to its shape"), std::string::npos) << s.ToString();
 }
 
 TEST(FuzzRegressionTest, Mat73FrameArrayWithADamagedChunkIndex) {
