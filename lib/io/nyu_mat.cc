@@ -639,10 +639,13 @@ class H5MetadataCheck {
     // Addresses count from the superblock: HDF5 takes its position as the base address when
     // the stored base address says otherwise.
     base_ = sb;
+    // A file shorter than its stated end (the writers here store the end as a file offset) is
+    // truncated: HDF5 says so itself, and nothing past the end can be walked here.
+    if (Le(2 * so_, so_) > file_size_) return Status::OK();
     const uint64_t root_header = base_ + Le(4 * so_ + so_, so_);
     uint64_t btree = 0, heap = 0;
     const bool cached = CachedGroup(4 * so_, &btree, &heap);
-    HS_RETURN_IF_ERROR(Header(root_header));
+    HS_RETURN_IF_ERROR(Header(root_header, 0));
     return cached ? Group(btree, heap, 0) : Status::OK();
   }
 
@@ -685,6 +688,14 @@ class H5MetadataCheck {
   Status Heap(uint64_t heap) {
     if (!Read(heap, 8 + 2 * sl_ + so_) || b_.compare(0, 4, "HEAP") != 0) return Status::OK();
     const uint64_t data_size = Le(8, sl_), data = base_ + Le(8 + 2 * sl_, so_);
+    // HDF5 allocates the data segment at its stated size before reading it, unchecked (a NULL
+    // from a failed allocation is then written to).
+    if (data < base_ || data > file_size_ || data_size > file_size_ - data)
+      return Error(StatusCode::kCorruption, Where{path_},
+                   "a group's local heap (at byte " + std::to_string(heap) + ") says its " +
+                       std::to_string(data_size) + " bytes of names are at byte " +
+                       std::to_string(data) + ", past the end of the file (" +
+                       std::to_string(file_size_) + " bytes)");
     std::set<uint64_t> seen;
     uint64_t block = Le(8 + sl_, sl_);
     while (block != kFreeEnd && block < data_size && Read(data + block, 2 * sl_)) {
@@ -732,24 +743,26 @@ class H5MetadataCheck {
       uint64_t btree = 0, heap = 0;
       if (CachedGroup(i * EntrySize(), &btree, &heap)) groups.emplace_back(btree, heap);
     }
-    for (uint64_t header : headers) HS_RETURN_IF_ERROR(Header(header));
+    for (uint64_t header : headers) HS_RETURN_IF_ERROR(Header(header, depth));
     for (const auto& [btree, heap] : groups) HS_RETURN_IF_ERROR(Group(btree, heap, depth + 1));
     return Status::OK();
   }
 
   // A version 1 object header: version, reserved, message count (2), reference count (4), size
   // of the first chunk (4), padding (4), then the chunk; continuation messages name the others.
-  Status Header(uint64_t header) {
+  Status Header(uint64_t header, int depth) {
     if (!headers_.insert(header).second || !Read(header, 16) || b_[0] != 1) return Status::OK();
-    std::vector<std::pair<uint64_t, uint64_t>> chunks{{header + 16, Le(8, 4)}};
+    std::vector<std::pair<uint64_t, uint64_t>> chunks{{header + 16, Le(8, 4)}}, tables;
     for (size_t c = 0; c < chunks.size() && c < kMaxChunks; ++c)
-      HS_RETURN_IF_ERROR(Chunk(header, chunks[c].first, chunks[c].second, &chunks));
+      HS_RETURN_IF_ERROR(Chunk(header, chunks[c].first, chunks[c].second, &chunks, &tables));
+    for (const auto& [btree, heap] : tables) HS_RETURN_IF_ERROR(Group(btree, heap, depth + 1));
     return Status::OK();
   }
 
   // The messages of one chunk: type (2), size (2), flags (1), reserved (3), then the message.
   Status Chunk(uint64_t header, uint64_t at, uint64_t size,
-               std::vector<std::pair<uint64_t, uint64_t>>* chunks) {
+               std::vector<std::pair<uint64_t, uint64_t>>* chunks,
+               std::vector<std::pair<uint64_t, uint64_t>>* tables) {
     if (!Read(at, size)) return Status::OK();
     const std::string chunk = b_;
     for (size_t p = 0; p + 8 <= chunk.size();) {
@@ -767,6 +780,16 @@ class H5MetadataCheck {
       if (type == 0x0c) HS_RETURN_IF_ERROR(Attribute(header, chunk.substr(body, length)));
       if (type == 0x10 && length >= so_ + sl_)
         chunks->emplace_back(base_ + Le(body, so_), Le(body + so_, sl_));
+      // A group's symbol table message: its B-tree and heap, which HDF5 follows for every name
+      // looked up in it (an undefined address too: it then reads from nowhere).
+      if (type == 0x11 && length >= 2 * so_) {
+        const uint64_t btree = Le(body, so_), heap = Le(body + so_, so_);
+        if (btree >= file_size_ - base_ || heap >= file_size_ - base_)
+          return Error(StatusCode::kCorruption, Where{path_},
+                       "the group at byte " + std::to_string(header) +
+                           " has its names' B-tree or heap outside the file (corrupt file)");
+        tables->emplace_back(base_ + btree, base_ + heap);
+      }
       p = body + length;
     }
     return Status::OK();

@@ -40,6 +40,10 @@
 //                                         shape says 1x4x3 where its chunks hold 1x4x2: HDF5
 //                                         returned the missing 16 bytes as whatever its buffer
 //                                         held, without an error
+//   nyu_mat73/group-heap-address-undefined.mat  47 bytes inserted before the root heap, the
+//                                         root's symbol table message naming an undefined heap
+//                                         address: HDF5 read it from nowhere (ASan SEGV in
+//                                         H5F__accum_read under H5Lexists; CI's fuzz run, seed 1)
 // Thread-safety: single-threaded test bodies.
 #include <gtest/gtest.h>
 
@@ -201,6 +205,13 @@ TEST(FuzzRegressionTest, Mat73ChunkThatInflatesShortOfItsShape) {
   ExpectCleanError(s, path, "rawDepths");
   EXPECT_TRUE(s.IsCorruption()) << s.ToString();
   EXPECT_NE(s.ToString().find("does not inflate to its shape"), std::string::npos) << s.ToString();
+}
+
+TEST(FuzzRegressionTest, Mat73GroupHeapOutsideTheFile) {
+  const std::string path = Input("nyu_mat73/group-heap-address-undefined.mat");
+  auto reader = NyuMatReader::Open(path);
+  ExpectCleanError(reader.status(), path, "outside the file");
+  EXPECT_TRUE(reader.status().IsCorruption()) << reader.status().ToString();
 }
 
 TEST(FuzzRegressionTest, Mat73FrameArrayWithADamagedChunkIndex) {
