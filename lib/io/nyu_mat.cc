@@ -620,28 +620,9 @@ class H5MetadataCheck {
   H5MetadataCheck(const std::string& path, uint64_t file_size)
       : path_(path), file_size_(file_size), in_(path, std::ios::binary) {}
 
+  // The whole walk, from the root group.
   Status Run() {
-    if (!in_) return Status::OK();  // HDF5 reports what it cannot open
-    // The superblock is at 0, 512, 1024, 2048, ... (after a user block; MATLAB's is 512 bytes).
-    uint64_t sb = 0;
-    for (;; sb = sb == 0 ? 512 : sb * 2) {
-      if (sb + 8 > file_size_) return Status::OK();
-      if (Read(sb, 8) && b_ == std::string_view("\x89HDF\r\n\x1a\n", 8)) break;
-    }
-    if (!Read(sb, 24)) return Status::OK();
-    const int version = static_cast<unsigned char>(b_[8]);
-    so_ = static_cast<unsigned char>(b_[13]);
-    sl_ = static_cast<unsigned char>(b_[14]);
-    if (version > 1 || (so_ != 4 && so_ != 8) || (sl_ != 4 && sl_ != 8)) return Status::OK();
-    // Base, free-space, end-of-file and driver addresses, then the root's symbol table entry.
-    const uint64_t fields = sb + 24 + (version == 1 ? 4 : 0);
-    if (!Read(fields, 4 * so_ + EntrySize())) return Status::OK();
-    // Addresses count from the superblock: HDF5 takes its position as the base address when
-    // the stored base address says otherwise.
-    base_ = sb;
-    // A file shorter than its stated end (the writers here store the end as a file offset) is
-    // truncated: HDF5 says so itself, and nothing past the end can be walked here.
-    if (Le(2 * so_, so_) > file_size_) return Status::OK();
+    if (!Locate()) return Status::OK();
     const uint64_t root_header = base_ + Le(4 * so_ + so_, so_);
     uint64_t btree = 0, heap = 0;
     const bool cached = CachedGroup(4 * so_, &btree, &heap);
@@ -649,7 +630,41 @@ class H5MetadataCheck {
     return cached ? Group(btree, heap, 0) : Status::OK();
   }
 
+  // The objects at these addresses (relative to the base, as object references store them),
+  // and what they reach.
+  Status RunAt(const std::vector<uint64_t>& addresses) {
+    if (!Locate()) return Status::OK();
+    for (uint64_t a : addresses)
+      if (a < file_size_ - base_) HS_RETURN_IF_ERROR(Header(base_ + a, 0));
+    return Status::OK();
+  }
+
  private:
+  // Finds and reads the superblock; false when the walk cannot or need not go on.
+  bool Locate() {
+    if (!in_) return false;  // HDF5 reports what it cannot open
+    // The superblock is at 0, 512, 1024, 2048, ... (after a user block; MATLAB's is 512 bytes).
+    uint64_t sb = 0;
+    for (;; sb = sb == 0 ? 512 : sb * 2) {
+      if (sb + 8 > file_size_) return false;
+      if (Read(sb, 8) && b_ == std::string_view("\x89HDF\r\n\x1a\n", 8)) break;
+    }
+    if (!Read(sb, 24)) return false;
+    const int version = static_cast<unsigned char>(b_[8]);
+    so_ = static_cast<unsigned char>(b_[13]);
+    sl_ = static_cast<unsigned char>(b_[14]);
+    if (version > 1 || (so_ != 4 && so_ != 8) || (sl_ != 4 && sl_ != 8)) return false;
+    // Base, free-space, end-of-file and driver addresses, then the root's symbol table entry.
+    const uint64_t fields = sb + 24 + (version == 1 ? 4 : 0);
+    if (!Read(fields, 4 * so_ + EntrySize())) return false;
+    // Addresses count from the superblock: HDF5 takes its position as the base address when
+    // the stored base address says otherwise.
+    base_ = sb;
+    // A file shorter than its stated end (the writers here store the end as a file offset) is
+    // truncated: HDF5 says so itself, and nothing past the end can be walked here.
+    return Le(2 * so_, so_) <= file_size_;
+  }
+
   static constexpr uint64_t kFreeEnd = 1;  // HDF5's end of a free list on disk (H5HL_FREE_NULL)
   static constexpr int kMaxDepth = 16;
   static constexpr int kMaxNodes = 100000;
@@ -1055,6 +1070,13 @@ StatusOr<std::vector<std::string>> ReadH5CellStrings(const H5Var& cell, const Wh
     if (n > 0 && (!file.valid() || H5Fget_filesize(file.get(), &file_size) < 0)) {
       return MatioFailure(StatusCode::kCorruption, where, "cannot get the file size", call);
     }
+  }
+  // The referenced objects' headers are checked as the groups' are (H5MetadataCheck): a
+  // reference may point at an object no group lists.
+  if (n > 0) {
+    const std::string path(where.path);
+    HS_RETURN_IF_ERROR(
+        H5MetadataCheck(path, file_size).RunAt(std::vector<uint64_t>(refs.begin(), refs.end())));
   }
   std::vector<std::string> out;
   out.reserve(n);

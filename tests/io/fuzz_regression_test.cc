@@ -44,6 +44,9 @@
 //                                         root's symbol table message naming an undefined heap
 //                                         address: HDF5 read it from nowhere (ASan SEGV in
 //                                         H5F__accum_read under H5Lexists; CI's fuzz run, seed 1)
+//   nyu_mat73/cell-element-attr-longer-than-message.mat  the same damage in the header of an
+//                                         object a cell's reference points at (ASan overread
+//                                         under H5Aexists from ReadCellStrings)
 // Thread-safety: single-threaded test bodies.
 #include <gtest/gtest.h>
 
@@ -212,6 +215,13 @@ TEST(FuzzRegressionTest, Mat73GroupHeapOutsideTheFile) {
   auto reader = NyuMatReader::Open(path);
   ExpectCleanError(reader.status(), path, "outside the file");
   EXPECT_TRUE(reader.status().IsCorruption()) << reader.status().ToString();
+}
+
+TEST(FuzzRegressionTest, Mat73CellElementWithAnAttributeLongerThanItsMessage) {
+  const std::string path = Input("nyu_mat73/cell-element-attr-longer-than-message.mat");
+  auto names = ReadCellStrings(path, "names");
+  ExpectCleanError(names.status(), path, "has an attribute whose name, datatype and dataspace");
+  EXPECT_TRUE(names.status().IsCorruption()) << names.status().ToString();
 }
 
 TEST(FuzzRegressionTest, Mat73FrameArrayWithADamagedChunkIndex) {
