@@ -53,5 +53,8 @@ enable_testing()
 # Listing a test binary's tests at build time may take a while for a sanitizer build on a busy
 # machine (CMake's default is 5 s).
 set(CMAKE_GTEST_DISCOVER_TESTS_DISCOVERY_TIMEOUT 60)
+# The time limit of the tests that run many processes in one test (fault_test, report_test):
+# 600 s; a sanitizer build, some ten times slower, raises it (mk/asan.mk).
+set(HS_LONG_TEST_TIMEOUT 600 CACHE STRING "seconds allowed to the long multi-process tests")
 add_subdirectory(tests)
 add_subdirectory(bench)

@@ -22,6 +22,8 @@ ASAN_DEB_PACKAGES := \
   $(if $(findstring clang,$(ASAN_CXX)),clang libclang-rt-14-dev) \
 
 ASAN_BUILD_DIR  ?= build-asan
+# fault_test (every executable killed and rerun, 50-100 s in `make test`) takes over 600 s here.
+ASAN_LONG_TEST_TIMEOUT ?= 5400
 ASAN_BUILD_TYPE ?= RelWithDebInfo
 ASAN_TARGETS    ?= all
 ASAN_TESTS      ?=
@@ -54,7 +56,8 @@ $(ASAN_BUILD_DIR)/CMakeCache.txt: | asan-deps
 	CXX=$(ASAN_CXX) cmake -S . -B $(ASAN_BUILD_DIR) -DCMAKE_BUILD_TYPE=$(ASAN_BUILD_TYPE) \
 	  -DCMAKE_CXX_FLAGS="$(ASAN_SANITIZE)" \
 	  -DCMAKE_EXE_LINKER_FLAGS="$(ASAN_SANITIZE)" \
-	  -DCMAKE_SHARED_LINKER_FLAGS="$(ASAN_SANITIZE)"
+	  -DCMAKE_SHARED_LINKER_FLAGS="$(ASAN_SANITIZE)" \
+	  -DHS_LONG_TEST_TIMEOUT=$(ASAN_LONG_TEST_TIMEOUT)
 
 asan-build: asan-deps $(ASAN_BUILD_DIR)/CMakeCache.txt
 	cmake --build $(ASAN_BUILD_DIR) -j $(JOBS) --target $(ASAN_TARGETS)

@@ -26,7 +26,7 @@ target_compile_definitions(fault_test PRIVATE
 add_dependencies(fault_test hs-import hs-extract hs-train-ranker hs-train-svm hs-train-crf hs-score
                  hs-cache hs-eval hs_test_stage_child)
 add_test(NAME fault_test COMMAND fault_test)
-set_tests_properties(fault_test PROPERTIES TIMEOUT 600)
+set_tests_properties(fault_test PROPERTIES TIMEOUT ${HS_LONG_TEST_TIMEOUT})
 # Bad inputs for the store and the experiment loader.
 add_executable(bad_input_test bad_input_test.cc)
 target_link_libraries(bad_input_test PRIVATE hs_pipeline hs_stage_test_util hs_test_util GTest::gtest_main)

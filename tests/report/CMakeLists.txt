@@ -11,7 +11,7 @@ target_compile_definitions(report_test PRIVATE
   HS_REPORT_OUTPUT_DIR="${HS_REPORT_OUTPUT_DIR}")
 add_dependencies(report_test hs-report)
 add_test(NAME report_test COMMAND report_test)
-set_tests_properties(report_test PROPERTIES FIXTURES_SETUP report_page TIMEOUT 600)
+set_tests_properties(report_test PROPERTIES FIXTURES_SETUP report_page TIMEOUT ${HS_LONG_TEST_TIMEOUT})
 
 add_executable(report_browser_test report_browser_test.cc)
 target_link_libraries(report_browser_test PRIVATE hs_test_util GTest::gtest_main)
