@@ -819,13 +819,35 @@ class H5MetadataCheck {
     const int version = static_cast<unsigned char>(b_[0]);
     if (version < 1 || version > 3) return Status::OK();
     const auto padded = [version](uint64_t n) { return version == 1 ? (n + 7) / 8 * 8 : n; };
-    const uint64_t need = (version == 3 ? 9 : 8) + padded(Le(2, 2)) + padded(Le(4, 2)) +
-                          padded(Le(6, 2));
+    const uint64_t name = Le(2, 2), datatype = Le(4, 2), dataspace = Le(6, 2);
+    const uint64_t datatype_at = (version == 3 ? 9 : 8) + padded(name);
+    const uint64_t dataspace_at = datatype_at + padded(datatype);
+    uint64_t need = dataspace_at + padded(dataspace);
+    // The value: for fixed-size numbers and strings (what MATLAB's attributes are), the element
+    // size (the datatype's bytes 4-7) times the dataspace's elements (its dimensions follow a
+    // header of 8 bytes in version 1, 4 in version 2).
+    if (need <= message.size() && datatype >= 8 && dataspace >= 2) {
+      const int type_class = static_cast<unsigned char>(b_[datatype_at]) & 0x0f;
+      const int space_version = static_cast<unsigned char>(b_[dataspace_at]);
+      const uint64_t rank = static_cast<unsigned char>(b_[dataspace_at + 1]);
+      const uint64_t dims_at = space_version == 1 ? 8 : 4;
+      if ((type_class == 0 || type_class == 1 || type_class == 3) &&
+          (space_version == 1 || space_version == 2) && dims_at + rank * sl_ <= dataspace) {
+        long double elements = 1;
+        for (uint64_t r = 0; r < rank; ++r)
+          elements *= static_cast<long double>(Le(dataspace_at + dims_at + r * sl_, sl_));
+        if (space_version == 2 && static_cast<unsigned char>(b_[dataspace_at + 3]) == 2)
+          elements = 0;  // a null dataspace holds nothing
+        const long double value = elements * static_cast<long double>(Le(datatype_at + 4, 4));
+        if (static_cast<long double>(need) + value > static_cast<long double>(message.size()))
+          need = message.size() + 1;
+      }
+    }
     if (need > message.size())
       return Error(StatusCode::kCorruption, Where{path_},
                    "the object header at byte " + std::to_string(header) +
-                       " has an attribute whose name, datatype and dataspace take " +
-                       std::to_string(need) + " bytes of a " + std::to_string(message.size()) +
+                       " has an attribute whose name, datatype and dataspace (and value) take " +
+                       "more than its " + std::to_string(message.size()) +
                        "-byte message (corrupt file)");
     return Status::OK();
   }

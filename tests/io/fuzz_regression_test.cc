@@ -47,6 +47,9 @@
 //   nyu_mat73/cell-element-attr-longer-than-message.mat  the same damage in the header of an
 //                                         object a cell's reference points at (ASan overread
 //                                         under H5Aexists from ReadCellStrings)
+//   nyu_mat73/attr-value-longer-than-message.mat  a cell element's integer attribute whose value
+//                                         (element size x dataspace) runs past its message
+//                                         (ASan overread of 20 bytes under H5Aexists)
 // Thread-safety: single-threaded test bodies.
 #include <gtest/gtest.h>
 
@@ -222,6 +225,13 @@ TEST(FuzzRegressionTest, Mat73CellElementWithAnAttributeLongerThanItsMessage) {
   auto names = ReadCellStrings(path, "names");
   ExpectCleanError(names.status(), path, "has an attribute whose name, datatype and dataspace");
   EXPECT_TRUE(names.status().IsCorruption()) << names.status().ToString();
+}
+
+TEST(FuzzRegressionTest, Mat73AttributeValueLongerThanItsMessage) {
+  const std::string path = Input("nyu_mat73/attr-value-longer-than-message.mat");
+  auto reader = NyuMatReader::Open(path);
+  ExpectCleanError(reader.status(), path, "(and value) take more than its");
+  EXPECT_TRUE(reader.status().IsCorruption()) << reader.status().ToString();
 }
 
 TEST(FuzzRegressionTest, Mat73FrameArrayWithADamagedChunkIndex) {
