@@ -1121,7 +1121,7 @@ StatusOr<std::vector<std::string>> ReadH5CellStrings(const H5Var& cell, const Wh
 // One frame of an H x W (x C) x N dataset, as MATLAB column-major (y fastest) into `out`.
 // Reads the slab [start, start + count) (HDF5's dimension order) of a chunked array whose chunks
 // each hold one frame (one along the frame dimension, HDF5's first), chunk by chunk: the raw
-// chunk (H5Dread_chunk), inflated here when deflated, its decoded size checked against its
+// chunk (its place from H5Dget_chunk_info_by_coord, its bytes read here), inflated when deflated, its decoded size checked against its
 // shape, its part of the slab copied out. HDF5's own chunk path does not check that a chunk
 // decodes to its shape and reads past the decoded end when it is shorter (fuzz_nyu_mat73).
 // Returns false, having read nothing that counts, when the array is outside what this handles
@@ -1171,23 +1171,42 @@ StatusOr<bool> ReadChunkedSlab(const H5Var& var, hid_t plist, hid_t type, hid_t 
     first[k] = start[k] / chunk[k];
     last[k] = (start[k] + count[k] - 1) / chunk[k];
   }
+  // Addresses count from the user block's end (MATLAB's is 512 bytes).
+  hsize_t base = 0;
+  {
+    H5Id file(H5Iget_file_id(id), &H5Fclose);
+    H5Id create(file.valid() ? H5Fget_create_plist(file.get()) : -1, &H5Pclose);
+    if (!create.valid() || H5Pget_userblock(create.get(), &base) < 0) return false;
+  }
+  std::ifstream in(std::string(where.path), std::ios::binary);
+  if (!in) return false;
   std::string raw, decoded(deflate ? chunk_bytes : 0, '\0');
   char* const dst = static_cast<char*>(out);
   at = first;
   for (;;) {
     std::vector<hsize_t> origin(rank);
     for (size_t k = 0; k < rank; ++k) origin[k] = at[k] * chunk[k];
+    // The chunk's place and size from HDF5's index; its bytes read here (HDF5's own direct
+    // read wrote more bytes than the size it reported for a damaged index: fuzz_nyu_mat73).
+    unsigned mask = 0;
+    haddr_t address = HADDR_UNDEF;
     hsize_t stored = 0;
-    if (H5Dget_chunk_storage_size(id, origin.data(), &stored) < 0 || stored == 0) return false;
-    if (stored > file_size) {
+    if (H5Dget_chunk_info_by_coord(id, origin.data(), &mask, &address, &stored) < 0 ||
+        address == HADDR_UNDEF || stored == 0)
+      return false;
+    if (address > file_size || base > file_size - address ||
+        stored > file_size - address - base) {
       return Error(StatusCode::kCorruption, where,
-                   "a chunk claims " + std::to_string(stored) + " bytes in a file of " +
-                       std::to_string(file_size) + " (corrupt?)");
+                   "a chunk of " + std::to_string(stored) + " bytes at byte " +
+                       std::to_string(base + address) + " runs past the end of the file (" +
+                       std::to_string(file_size) + " bytes)");
     }
     raw.resize(stored);
-    uint32_t mask = 0;
-    if (H5Dread_chunk(id, H5P_DEFAULT, origin.data(), &mask, raw.data()) < 0)
-      return MatioFailure(StatusCode::kCorruption, where, "cannot read a chunk", call);
+    in.clear();
+    in.seekg(static_cast<std::streamoff>(base + address));
+    in.read(raw.data(), static_cast<std::streamsize>(stored));
+    if (in.gcount() != static_cast<std::streamsize>(stored))
+      return Error(StatusCode::kCorruption, where, "cannot read a chunk's bytes");
     const char* data = raw.data();
     if (deflate && (mask & 1u) == 0) {
       uLongf length = static_cast<uLongf>(chunk_bytes);

@@ -50,6 +50,9 @@
 //   nyu_mat73/attr-value-longer-than-message.mat  a cell element's integer attribute whose value
 //                                         (element size x dataspace) runs past its message
 //                                         (ASan overread of 20 bytes under H5Aexists)
+//   nyu_mat73/chunk-index-size-disagrees.mat  a damaged chunk index: H5Dread_chunk wrote more
+//                                         bytes than H5Dget_chunk_storage_size had said (ASan
+//                                         overflow of our buffer); chunks are now read by us
 // Thread-safety: single-threaded test bodies.
 #include <gtest/gtest.h>
 
@@ -232,6 +235,20 @@ TEST(FuzzRegressionTest, Mat73AttributeValueLongerThanItsMessage) {
   auto reader = NyuMatReader::Open(path);
   ExpectCleanError(reader.status(), path, "(and value) take more than its");
   EXPECT_TRUE(reader.status().IsCorruption()) << reader.status().ToString();
+}
+
+TEST(FuzzRegressionTest, Mat73ChunkIndexPointingPastTheFile) {
+  const std::string path = Input("nyu_mat73/chunk-index-size-disagrees.mat");
+  auto reader = NyuMatReader::Open(path);
+  ASSERT_TRUE(reader.ok()) << reader.status().ToString();
+  NyuImage frame;
+  const Status first = reader->ReadFrameInto(0, &frame);
+  ExpectCleanError(first, path, "images");
+  EXPECT_NE(first.ToString().find("runs past the end of the file"), std::string::npos)
+      << first.ToString();
+  const Status second = reader->ReadFrameInto(1, &frame);
+  ExpectCleanError(second, path, "depths");
+  EXPECT_TRUE(second.IsCorruption()) << second.ToString();
 }
 
 TEST(FuzzRegressionTest, Mat73FrameArrayWithADamagedChunkIndex) {
