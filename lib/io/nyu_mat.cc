@@ -22,6 +22,7 @@
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
+#include <limits>
 #include <mutex>
 #include <optional>
 #include <set>
@@ -639,6 +640,86 @@ class H5MetadataCheck {
     return Status::OK();
   }
 
+  // An attribute's stored value, as FindAttribute reads it.
+  struct AttributeValue {
+    int type_class = -1;  // HDF5's datatype class: 0 integer, 1 float, 3 string
+    uint64_t size = 0;    // bytes an element
+    bool is_signed = false;
+    std::string bytes;    // the elements
+  };
+
+  // The attribute `name` of the object whose header is at `address` (relative to the base, as
+  // H5Oget_info gives it), read from the file here, after the same checks as the walk's; nullopt
+  // when the object has none. `*readable` is false when the header or the attribute is one this
+  // does not read (a version 2 header, a shared message, a big-endian or other class of value):
+  // HDF5 must read it then.
+  StatusOr<std::optional<AttributeValue>> FindAttribute(uint64_t address, std::string_view name,
+                                                        bool* readable) {
+    *readable = false;
+    if (!Locate() || address >= file_size_ - base_) return std::optional<AttributeValue>();
+    const uint64_t header = base_ + address;
+    if (!Read(header, 16) || b_[0] != 1) return std::optional<AttributeValue>();
+    std::vector<std::pair<uint64_t, uint64_t>> chunks{{header + 16, Le(8, 4)}};
+    std::optional<AttributeValue> found;
+    for (size_t c = 0; c < chunks.size() && c < kMaxChunks; ++c) {
+      if (!Read(chunks[c].first, chunks[c].second)) return std::optional<AttributeValue>();
+      const std::string chunk = b_;
+      for (size_t p = 0; p + 8 <= chunk.size();) {
+        b_ = chunk;
+        const uint64_t type = Le(p, 2), length = Le(p + 2, 2);
+        const int flags = static_cast<unsigned char>(chunk[p + 4]);
+        const size_t body = p + 8;
+        if (length > chunk.size() - body || length % 8 != 0) return std::optional<AttributeValue>();
+        if (type == 0x10 && length >= so_ + sl_)
+          chunks.emplace_back(base_ + Le(body, so_), Le(body + so_, sl_));
+        if (type == 0x0c) {
+          if ((flags & 0x02) != 0) return std::optional<AttributeValue>();  // shared
+          const std::string message = chunk.substr(body, length);
+          HS_RETURN_IF_ERROR(Attribute(header, message));
+          b_ = message;
+          const int version = static_cast<unsigned char>(b_[0]);
+          const auto padded = [version](uint64_t n) { return version == 1 ? (n + 7) / 8 * 8 : n; };
+          const uint64_t name_size = Le(2, 2), datatype = Le(4, 2), dataspace = Le(6, 2);
+          const uint64_t name_at = version == 3 ? 9 : 8;
+          std::string stored = message.substr(name_at, name_size);
+          stored.resize(std::strlen(stored.c_str()));
+          if (stored == name) {
+            if (version < 1 || version > 3 || datatype < 8 || dataspace < 2)
+              return std::optional<AttributeValue>();
+            const uint64_t datatype_at = name_at + padded(name_size);
+            const uint64_t dataspace_at = datatype_at + padded(datatype);
+            const uint64_t value_at = dataspace_at + padded(dataspace);
+            AttributeValue v;
+            v.type_class = static_cast<unsigned char>(b_[datatype_at]) & 0x0f;
+            const int bits = static_cast<unsigned char>(b_[datatype_at + 1]);
+            v.size = Le(datatype_at + 4, 4);
+            v.is_signed = v.type_class == 0 && (bits & 0x08) != 0;
+            const int space_version = static_cast<unsigned char>(b_[dataspace_at]);
+            const uint64_t rank = static_cast<unsigned char>(b_[dataspace_at + 1]);
+            const uint64_t dims_at = space_version == 1 ? 8 : 4;
+            if ((v.type_class != 0 && v.type_class != 1 && v.type_class != 3) ||
+                (v.type_class != 3 && (bits & 0x01) != 0) ||  // big-endian numbers
+                (space_version != 1 && space_version != 2) || dims_at + rank * sl_ > dataspace ||
+                (space_version == 2 && static_cast<unsigned char>(b_[dataspace_at + 3]) == 2))
+              return std::optional<AttributeValue>();
+            uint64_t elements = 1;
+            for (uint64_t r = 0; r < rank; ++r) {
+              const uint64_t d = Le(dataspace_at + dims_at + r * sl_, sl_);
+              if (d != 0 && elements > (message.size() / d)) return std::optional<AttributeValue>();
+              elements *= d;
+            }
+            // Attribute() checked that the value fits in the message.
+            v.bytes = message.substr(value_at, elements * v.size);
+            found = std::move(v);
+          }
+        }
+        p = body + length;
+      }
+    }
+    *readable = true;
+    return found;
+  }
+
  private:
   // Finds and reads the superblock; false when the walk cannot or need not go on.
   bool Locate() {
@@ -876,9 +957,38 @@ StatusOr<H5Id> OpenMat73(const std::string& path, const MatioCall& call) {
 }
 
 // A string attribute, or nullopt when absent.
+// An attribute read from the file by H5MetadataCheck, not by HDF5: HDF5 1.10 decodes attribute
+// messages past their end on damaged input (fuzz_nyu_mat73, under H5Aexists, again and again).
+// `*readable` false: the object or attribute is one for HDF5 to read.
+StatusOr<std::optional<H5MetadataCheck::AttributeValue>> OwnAttribute(hid_t object,
+                                                                       const char* name,
+                                                                       const Where& where,
+                                                                       bool* readable) {
+  *readable = false;
+  H5O_info_t info;
+  if (H5Oget_info2(object, &info, H5O_INFO_BASIC) < 0 || info.addr == HADDR_UNDEF)
+    return std::optional<H5MetadataCheck::AttributeValue>();
+  const std::string path(where.path);
+  std::error_code ec;
+  const uint64_t file_size = std::filesystem::file_size(path, ec);
+  if (ec) return std::optional<H5MetadataCheck::AttributeValue>();
+  return H5MetadataCheck(path, file_size).FindAttribute(info.addr, name, readable);
+}
+
 StatusOr<std::optional<std::string>> ReadStringAttribute(hid_t object, const char* name,
                                                          const Where& where,
                                                          const MatioCall& call) {
+  bool readable = false;
+  HS_ASSIGN_OR_RETURN(auto own, OwnAttribute(object, name, where, &readable));
+  if (readable) {
+    if (!own) return std::optional<std::string>();
+    if (own->type_class != 3)
+      return Error(StatusCode::kInvalidArgument, where,
+                   std::string("attribute ") + name + " is not a fixed-length string");
+    std::string value = own->bytes;
+    value.resize(std::strlen(value.c_str()));
+    return std::optional<std::string>(std::move(value));
+  }
   const htri_t exists = H5Aexists(object, name);
   if (exists < 0)
     return MatioFailure(StatusCode::kCorruption, where, "cannot read attributes", call);
@@ -903,6 +1013,24 @@ StatusOr<std::optional<std::string>> ReadStringAttribute(hid_t object, const cha
 
 StatusOr<int> ReadIntAttribute(hid_t object, const char* name, int missing, const Where& where,
                                const MatioCall& call) {
+  bool readable = false;
+  HS_ASSIGN_OR_RETURN(auto own, OwnAttribute(object, name, where, &readable));
+  if (readable) {
+    if (!own) return missing;
+    const uint64_t n = own->size;
+    if (own->type_class != 0 || (n != 1 && n != 2 && n != 4 && n != 8) || own->bytes.size() < n)
+      return Error(StatusCode::kInvalidArgument, where,
+                   std::string("attribute ") + name + " is not an integer");
+    uint64_t u = 0;
+    for (uint64_t i = n; i-- > 0;) u = (u << 8) | static_cast<unsigned char>(own->bytes[i]);
+    int64_t v = static_cast<int64_t>(u);
+    if (own->is_signed && n < 8 && (u >> (8 * n - 1)) != 0) v = static_cast<int64_t>(u) - (int64_t{1} << (8 * n));
+    if (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max() ||
+        (!own->is_signed && n == 8 && (u >> 63) != 0))
+      return Error(StatusCode::kInvalidArgument, where,
+                   std::string("attribute ") + name + " is out of range");
+    return static_cast<int>(v);
+  }
   const htri_t exists = H5Aexists(object, name);
   if (exists < 0)
     return MatioFailure(StatusCode::kCorruption, where, "cannot read attributes", call);
