@@ -652,24 +652,32 @@ class H5MetadataCheck {
   // H5Oget_info gives it), read from the file here, after the same checks as the walk's; nullopt
   // when the object has none. `*readable` is false when the header or the attribute is one this
   // does not read (a version 2 header, a shared message, a big-endian or other class of value):
-  // HDF5 must read it then.
+  // HDF5 must read it then. A version 1 header this cannot follow is Corruption, not HDF5's.
   StatusOr<std::optional<AttributeValue>> FindAttribute(uint64_t address, std::string_view name,
                                                         bool* readable) {
     *readable = false;
-    if (!Locate() || address >= file_size_ - base_) return std::optional<AttributeValue>();
+    if (!Locate()) return std::optional<AttributeValue>();
     const uint64_t header = base_ + address;
-    if (!Read(header, 16) || b_[0] != 1) return std::optional<AttributeValue>();
+    const auto corrupt = [&](const std::string& what) {
+      return Error(StatusCode::kCorruption, Where{path_},
+                   "the object header at byte " + std::to_string(header) + " " + what +
+                       " (corrupt file)");
+    };
+    if (address >= file_size_ - base_ || !Read(header, 16)) return corrupt("is past the file");
+    if (b_.compare(0, 4, "OHDR") == 0) return std::optional<AttributeValue>();  // version 2
+    if (b_[0] != 1) return corrupt("is of no version HDF5 writes");
     std::vector<std::pair<uint64_t, uint64_t>> chunks{{header + 16, Le(8, 4)}};
     std::optional<AttributeValue> found;
     for (size_t c = 0; c < chunks.size() && c < kMaxChunks; ++c) {
-      if (!Read(chunks[c].first, chunks[c].second)) return std::optional<AttributeValue>();
+      if (!Read(chunks[c].first, chunks[c].second)) return corrupt("continues past the file");
       const std::string chunk = b_;
       for (size_t p = 0; p + 8 <= chunk.size();) {
         b_ = chunk;
         const uint64_t type = Le(p, 2), length = Le(p + 2, 2);
         const int flags = static_cast<unsigned char>(chunk[p + 4]);
         const size_t body = p + 8;
-        if (length > chunk.size() - body || length % 8 != 0) return std::optional<AttributeValue>();
+        if (length > chunk.size() - body || length % 8 != 0)
+          return corrupt("has a message that overruns its chunk or is not padded to 8 bytes");
         if (type == 0x10 && length >= so_ + sl_)
           chunks.emplace_back(base_ + Le(body, so_), Le(body + so_, sl_));
         if (type == 0x0c) {
@@ -685,7 +693,7 @@ class H5MetadataCheck {
           stored.resize(std::strlen(stored.c_str()));
           if (stored == name) {
             if (version < 1 || version > 3 || datatype < 8 || dataspace < 2)
-              return std::optional<AttributeValue>();
+              return corrupt("has an attribute of no known version or layout");
             const uint64_t datatype_at = name_at + padded(name_size);
             const uint64_t dataspace_at = datatype_at + padded(datatype);
             const uint64_t value_at = dataspace_at + padded(dataspace);
@@ -697,15 +705,17 @@ class H5MetadataCheck {
             const int space_version = static_cast<unsigned char>(b_[dataspace_at]);
             const uint64_t rank = static_cast<unsigned char>(b_[dataspace_at + 1]);
             const uint64_t dims_at = space_version == 1 ? 8 : 4;
+            if ((space_version != 1 && space_version != 2) || dims_at + rank * sl_ > dataspace)
+              return corrupt("has an attribute with a damaged dataspace");
             if ((v.type_class != 0 && v.type_class != 1 && v.type_class != 3) ||
                 (v.type_class != 3 && (bits & 0x01) != 0) ||  // big-endian numbers
-                (space_version != 1 && space_version != 2) || dims_at + rank * sl_ > dataspace ||
                 (space_version == 2 && static_cast<unsigned char>(b_[dataspace_at + 3]) == 2))
-              return std::optional<AttributeValue>();
+              return std::optional<AttributeValue>();  // for HDF5 to read
             uint64_t elements = 1;
             for (uint64_t r = 0; r < rank; ++r) {
               const uint64_t d = Le(dataspace_at + dims_at + r * sl_, sl_);
-              if (d != 0 && elements > (message.size() / d)) return std::optional<AttributeValue>();
+              if (d != 0 && elements > (message.size() / d))
+                return corrupt("has an attribute whose value is larger than its message");
               elements *= d;
             }
             // Attribute() checked that the value fits in the message.
@@ -741,10 +751,17 @@ class H5MetadataCheck {
     // Addresses count from the superblock: HDF5 takes its position as the base address when
     // the stored base address says otherwise.
     base_ = sb;
-    // A file shorter than its stated end (the writers here store the end as a file offset) is
-    // truncated: HDF5 says so itself, and nothing past the end can be walked here.
-    return Le(2 * so_, so_) <= file_size_;
+    truncated_ = Le(2 * so_, so_) > file_size_;
+    return true;
   }
+
+ public:
+  // Whether the file is shorter than its superblock says (the writers here store the end as a
+  // file offset).
+  bool IsTruncated() { return Locate() && truncated_; }
+
+ private:
+  bool truncated_ = false;
 
   static constexpr uint64_t kFreeEnd = 1;  // HDF5's end of a free list on disk (H5HL_FREE_NULL)
   static constexpr int kMaxDepth = 16;
@@ -946,13 +963,20 @@ class H5MetadataCheck {
 StatusOr<H5Id> OpenMat73(const std::string& path, const MatioCall& call) {
   std::error_code ec;
   const uint64_t file_size = std::filesystem::file_size(path, ec);
-  if (!ec) HS_RETURN_IF_ERROR(H5MetadataCheck(path, file_size).Run());
+  // A truncated file is usually refused by HDF5 on opening, with its own message ("truncated
+  // file: eof = ..."); that goes first. HDF5 does not always refuse one, so the walk runs then
+  // too, its reads bounded by the file.
+  std::optional<H5MetadataCheck> check;
+  if (!ec) check.emplace(path, file_size);
+  const bool walk_first = check && !check->IsTruncated();
+  if (walk_first) HS_RETURN_IF_ERROR(check->Run());
   // HDF5 finds the superblock after MATLAB's 512-byte user block by itself.
   H5Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), &H5Fclose);
   if (!file.valid()) {
     return MatioFailure(StatusCode::kCorruption, Where{path}, "cannot open (truncated or corrupt?)",
                         call);
   }
+  if (check && !walk_first) HS_RETURN_IF_ERROR(check->Run());
   return file;
 }
 
@@ -1253,8 +1277,8 @@ StatusOr<std::vector<std::string>> ReadH5CellStrings(const H5Var& cell, const Wh
 // shape, its part of the slab copied out. HDF5's own chunk path does not check that a chunk
 // decodes to its shape and reads past the decoded end when it is shorter (fuzz_nyu_mat73).
 // Returns false, having read nothing that counts, when the array is outside what this handles
-// (other filters, a stored type other than `memtype`, chunks spanning frames or of over 64 MiB,
-// unallocated chunks); HDF5 then reads it.
+// (other filters, a stored type other than `memtype`, chunks spanning frames or of over 64 MiB);
+// HDF5 then reads it. A chunk without storage (never written) is Corruption.
 StatusOr<bool> ReadChunkedSlab(const H5Var& var, hid_t plist, hid_t type, hid_t memtype,
                                const std::vector<hsize_t>& start,
                                const std::vector<hsize_t>& count, void* out, uint64_t file_size,
@@ -1262,7 +1286,7 @@ StatusOr<bool> ReadChunkedSlab(const H5Var& var, hid_t plist, hid_t type, hid_t 
   constexpr uint64_t kMaxChunkBytes = uint64_t{64} << 20;
   const hid_t id = var.object.get();
   const size_t rank = start.size();
-  if (rank == 0 || H5Tequal(type, memtype) <= 0) return false;
+  if (rank == 0) return false;
   const int filters = H5Pget_nfilters(plist);
   bool deflate = false;
   if (filters == 1) {
@@ -1319,9 +1343,13 @@ StatusOr<bool> ReadChunkedSlab(const H5Var& var, hid_t plist, hid_t type, hid_t 
     unsigned mask = 0;
     haddr_t address = HADDR_UNDEF;
     hsize_t stored = 0;
-    if (H5Dget_chunk_info_by_coord(id, origin.data(), &mask, &address, &stored) < 0 ||
-        address == HADDR_UNDEF || stored == 0)
-      return false;
+    if (H5Dget_chunk_info_by_coord(id, origin.data(), &mask, &address, &stored) < 0)
+      return MatioFailure(StatusCode::kCorruption, where, "cannot find a chunk", call);
+    // A chunk never written would read as the fill value; a frame's data is all written (and
+    // HDF5's fill path overran its buffer on a damaged fill message: fuzz_nyu_mat73).
+    if (address == HADDR_UNDEF || stored == 0)
+      return Error(StatusCode::kCorruption, where,
+                   "part of the frame was never written (a chunk without storage)");
     if (address > file_size || base > file_size - address ||
         stored > file_size - address - base) {
       return Error(StatusCode::kCorruption, where,
@@ -1403,6 +1431,13 @@ Status ReadH5FrameSlab(const H5Var& var, size_t frame_dim, int index, hid_t memt
   {
     H5Id plist(H5Dget_create_plist(var.object.get()), &H5Pclose);
     H5Id type(H5Dget_type(var.object.get()), &H5Tclose);
+    // Frames are stored as the machine's own (little-endian) types, as MATLAB and matio write
+    // them on x86: no conversion, whose path in HDF5 overran its buffers on damaged datatypes
+    // (fuzz_nyu_mat73, under H5D__scatgath_read).
+    if (!type.valid() || H5Tequal(type.get(), memtype) <= 0)
+      return Error(StatusCode::kInvalidArgument, where,
+                   "stored as a type other than the little-endian one its class names "
+                   "(byte-swapped or damaged datatype)");
     const H5D_layout_t layout = plist.valid() ? H5Pget_layout(plist.get()) : H5D_LAYOUT_ERROR;
     if (layout == H5D_CHUNKED) {
       // A chunk larger than the array and than any chunk a writer picks (MATLAB's are within

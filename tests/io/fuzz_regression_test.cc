@@ -53,6 +53,11 @@
 //   nyu_mat73/chunk-index-size-disagrees.mat  a damaged chunk index: H5Dread_chunk wrote more
 //                                         bytes than H5Dget_chunk_storage_size had said (ASan
 //                                         overflow of our buffer); chunks are now read by us
+//   nyu_mat73/truncated-file-hdf5-opens.mat  30 bytes short of its stated end, which HDF5 opened
+//                                         anyway; the walk skipped truncated files then (ASan
+//                                         overread under H5Aexists)
+//   nyu_mat73/frame-type-conversion.mat   a frame array whose datatype HDF5 converted through
+//                                         its scatter-gather path (ASan overread in H5VM_memcpyvv)
 // Thread-safety: single-threaded test bodies.
 #include <gtest/gtest.h>
 
@@ -247,8 +252,29 @@ TEST(FuzzRegressionTest, Mat73ChunkIndexPointingPastTheFile) {
   EXPECT_NE(first.ToString().find("runs past the end of the file"), std::string::npos)
       << first.ToString();
   const Status second = reader->ReadFrameInto(1, &frame);
-  ExpectCleanError(second, path, "depths");
+  ExpectCleanError(second, path, "frame 2");
   EXPECT_TRUE(second.IsCorruption()) << second.ToString();
+}
+
+// Refused cleanly, on opening or on reading a frame.
+void ExpectOpenOrFramesRefused(const std::string& path) {
+  auto reader = NyuMatReader::Open(path);
+  if (!reader.ok()) {
+    ExpectCleanError(reader.status(), path, "");
+    return;
+  }
+  NyuImage frame;
+  Status s;
+  for (int i = 0; i < reader->num_frames() && s.ok(); ++i) s = reader->ReadFrameInto(i, &frame);
+  ExpectCleanError(s, path, "frame");
+}
+
+TEST(FuzzRegressionTest, Mat73TruncatedFileThatHdf5Opens) {
+  ExpectOpenOrFramesRefused(Input("nyu_mat73/truncated-file-hdf5-opens.mat"));
+}
+
+TEST(FuzzRegressionTest, Mat73FrameTypeThatHdf5WouldConvert) {
+  ExpectOpenOrFramesRefused(Input("nyu_mat73/frame-type-conversion.mat"));
 }
 
 TEST(FuzzRegressionTest, Mat73FrameArrayWithADamagedChunkIndex) {
