@@ -683,6 +683,9 @@ class H5MetadataCheck {
         if (type == 0x0c) {
           if ((flags & 0x02) != 0) return std::optional<AttributeValue>();  // shared
           const std::string message = chunk.substr(body, length);
+          // Attribute() passes over what it cannot read; here that is Corruption.
+          if (message.size() < 9 || message[0] < 1 || message[0] > 3)
+            return corrupt("has an attribute of no known version or layout");
           HS_RETURN_IF_ERROR(Attribute(header, message));
           b_ = message;
           const int version = static_cast<unsigned char>(b_[0]);

@@ -58,6 +58,9 @@
 //                                         overread under H5Aexists)
 //   nyu_mat73/frame-type-conversion.mat   a frame array whose datatype HDF5 converted through
 //                                         its scatter-gather path (ASan overread in H5VM_memcpyvv)
+//   nyu_mat73/attr-message-too-short.mat  an attribute message too short for its own header: the
+//                                         reader's attribute lookup took a substring past its end
+//                                         (std::out_of_range, uncaught: the process aborted)
 // Thread-safety: single-threaded test bodies.
 #include <gtest/gtest.h>
 
@@ -275,6 +278,10 @@ TEST(FuzzRegressionTest, Mat73TruncatedFileThatHdf5Opens) {
 
 TEST(FuzzRegressionTest, Mat73FrameTypeThatHdf5WouldConvert) {
   ExpectOpenOrFramesRefused(Input("nyu_mat73/frame-type-conversion.mat"));
+}
+
+TEST(FuzzRegressionTest, Mat73AttributeMessageTooShortForItsHeader) {
+  ExpectOpenOrFramesRefused(Input("nyu_mat73/attr-message-too-short.mat"));
 }
 
 TEST(FuzzRegressionTest, Mat73FrameArrayWithADamagedChunkIndex) {
