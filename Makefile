@@ -1,6 +1,7 @@
 # holiscene — top-level entry points. Wraps CMake (build in build/, Release by default).
 #   make deps    install the Debian packages the project needs (no-op when present)
 #   make         build everything
+#   make tools   build the executables only (what the experiments need)
 #   make test    build, then run every test (output shown on failure)
 #   make bench   build, then run the benchmarks (store, hashing, whole-stage timings)
 #   make demo    run the main job on the built-in data, through the report (see README)
@@ -37,7 +38,7 @@ DEB_PACKAGES := \
   chromium fonts-dejavu-core \
 # chromium + a font: the report's test renders report.html in a real (headless) browser.
 
-.PHONY: all deps build test bench demo paper nyu-like real-frames real-sunrgbd nyuv2 sunrgbd \
+.PHONY: all deps build tools test bench demo paper nyu-like real-frames real-sunrgbd nyuv2 sunrgbd \
         status clean configure
 
 all: build
@@ -67,6 +68,11 @@ configure: deps $(BUILD_DIR)/CMakeCache.txt
 build: configure
 	cmake --build $(BUILD_DIR) -j $(JOBS)
 
+# The executables alone (what an experiment runs): the tests and benchmarks wait for make test /
+# make bench.
+tools: configure
+	cmake --build $(BUILD_DIR) -j $(JOBS) --target hs_tools
+
 test: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS)
 
@@ -78,17 +84,17 @@ EXPERIMENT = $(MAKE) --no-print-directory $(if $(filter -j%,$(MAKEFLAGS)),,-j$(J
   -f experiments/experiment.mk BIN=$(BUILD_DIR)/bin CACHE=$(CACHE)
 PAPER_MODELS = $(EXPERIMENT) EXP=nyu-like SYNTH=configs/synth/nyu-like.pbtxt models
 
-demo: build
+demo: tools
 	@$(EXPERIMENT) EXP=demo SYNTH=configs/synth/demo.pbtxt SHOW="000001 000040 000100" all
 	@experiments/demo/done.sh
 
-paper nyu-like: build
+paper nyu-like: tools
 	@$(EXPERIMENT) EXP=nyu-like SYNTH=configs/synth/nyu-like.pbtxt all
 
-real-frames: build
+real-frames: tools
 	@$(PAPER_MODELS)
 	@$(EXPERIMENT) EXP=real-frames SHOW="nyu0001 nyu0002 nyu0009" all
-real-sunrgbd: build
+real-sunrgbd: tools
 	@$(PAPER_MODELS)
 	@$(EXPERIMENT) EXP=real-sunrgbd SHOW="000001 000002" all
 
@@ -100,7 +106,7 @@ ifneq ($(filter nyuv2,$(MAKECMDGOALS)),)
     $(if $($(v)),,$(error make nyuv2: set $(v) (make nyuv2 NYU_MAT=nyu_depth_v2_labeled.mat NYU_SPLITS=splits.mat)))\
     $(if $(wildcard $($(v))),,$(error make nyuv2: $(v)=$($(v)): no such file)))
 endif
-nyuv2: build
+nyuv2: tools
 	@mkdir -p data/nyuv2
 	@ln -sf "$$(realpath "$(NYU_MAT)")" data/nyuv2/nyu_depth_v2_labeled.mat
 	@ln -sf "$$(realpath "$(NYU_SPLITS)")" data/nyuv2/splits.mat
@@ -113,7 +119,7 @@ ifneq ($(filter sunrgbd,$(MAKECMDGOALS)),)
   $(if $(SUNRGBD_DIR),,$(error make sunrgbd: set SUNRGBD_DIR (a folder with image/ depth/ calib/ label/)))
   $(if $(wildcard $(SUNRGBD_DIR)/calib),,$(error make sunrgbd: SUNRGBD_DIR=$(SUNRGBD_DIR): no calib/ folder there (not the SUN RGB-D layout)))
 endif
-sunrgbd: build
+sunrgbd: tools
 	@mkdir -p data && ln -sfn "$$(realpath "$(SUNRGBD_DIR)")" data/sunrgbd
 	@$(PAPER_MODELS)
 	@$(EXPERIMENT) EXP=sunrgbd SHOW= all
@@ -123,7 +129,7 @@ sunrgbd: build
 include $(wildcard mk/*.mk)
 
 EXP ?= demo
-status: build
+status: tools
 	@$(EXPERIMENT) EXP=$(EXP) status
 
 clean:

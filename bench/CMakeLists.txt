@@ -46,3 +46,8 @@ else()
   message(STATUS "bench: CHOLMOD not found (libsuitesparse-dev; make bench-deps): "
                  "hs_bench_cholesky is not built")
 endif()
+
+# Frame reads at the start, middle and end of a 1449-frame NYUv2 labeled file (the reader's cost
+# must not grow with the frame's index).
+add_executable(hs_bench_nyu_read nyu_read.cc)
+target_link_libraries(hs_bench_nyu_read PRIVATE hs_io)

@@ -11,6 +11,7 @@
 //   micro.json     Google Benchmark's output
 //   crf_nyu.tsv    wall_s, rss_kb of the CRF learning run on nyu-like (when it ran)
 //   maxflow.json, cholesky.json, svm.json, boundary_peer.json, boundary_peer_learned.json
+//   nyu_read.json  hs_bench_nyu_read: frame reads at the start, middle and end of a 1449-frame file
 // Usage: hs_bench_report RAW_DIR OUT_DIR
 #include <cmath>
 #include <cstdio>
@@ -266,6 +267,34 @@ int main(int argc, char** argv) {
       md += fmt::format("| {} | {} | {} |\n", s.label, F(s.items / w, 0), F(s.rss_mb.at(t), 0));
   }
   if (runner_header) md += "\n";
+
+  // Reading a many-frame NYUv2 file: the cost of a frame against its index.
+  if (auto nyu = ReadJson(raw + "/nyu_read.json")) {
+    const Json& r = *nyu;
+    const double ratio = r.value("last_over_first", NAN);
+    md += fmt::format(
+        "## Reading a {}-frame NYUv2 file\n\n`hs_bench_nyu_read`: a {}x{} labeled file of {} "
+        "frames ({} MB, written by NyuMatWriter in {} s, the layout hs-synth writes), read on one "
+        "core. Open {} ms; the first frame read, which reads every array's chunk index ({} "
+        "B-tree nodes), {} ms; {} chunks a frame, {} looked up through HDF5's own index.\n\n"
+        "| frames read | median ms/frame |\n| --- | ---: |\n"
+        "| first {} | {} |\n| middle {} | {} |\n| last {} | {} |\n\n"
+        "Last / first: **{}** (goal ≤ 1.2: {}); at {} ms a frame the import reads {} frames a "
+        "second (goal ≥ 10 over the whole import: the import's own rate is in the stage table "
+        "above).\n\n",
+        r.value("frames", 0), r.value("width", 0), r.value("height", 0), r.value("frames", 0),
+        F(r.value("file_mb", NAN), 0), F(r.value("write_s", NAN), 0),
+        F(r.value("open_ms", NAN), 1), r.value("index_nodes", 0),
+        F(r.value("first_read_ms", NAN), 1), r.value("chunks_per_frame", 0),
+        r.value("hdf5_lookups", 0), r.value("reads_per_place", 0),
+        F(r.value("first_ms", NAN), 2), r.value("reads_per_place", 0),
+        F(r.value("middle_ms", NAN), 2), r.value("reads_per_place", 0),
+        F(r.value("last_ms", NAN), 2), F(ratio, 3), Met(ratio <= 1.2),
+        F(r.value("last_ms", NAN), 1), F(1000.0 / r.value("last_ms", NAN), 0));
+    json["nyu_read"] = r;
+    json["nyu_read"]["goal_last_over_first"] = 1.2;
+    json["nyu_read"]["met"] = ratio <= 1.2;
+  }
 
   // CRF inference and learning.
   md += "## CRF\n\n| measure | figure | budget | met |\n| --- | ---: | --- | --- |\n";

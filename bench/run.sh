@@ -4,7 +4,8 @@
 #   2. the stage runner alone, and every stage on BENCH_FRAMES synthetic 640x480 nyu-like frames,
 #      whole processes with peak memory, once with 1 thread on one core and once with 2 threads
 #      on two (each on a fresh store), with each stage's bytes in the store;
-#   3. the CRF's learning time on nyu-like (when `make nyu-like` has filled the cache);
+#   3. frame reads at the start, middle and end of a 1449-frame NYUv2 file (hs_bench_nyu_read);
+#      the CRF's learning time on nyu-like (when `make nyu-like` has filled the cache);
 #   4. comparisons from the same run: our max-flow against Boost.Graph's BK on CPMC's graphs,
 #      CHOLMOD against Eigen's Cholesky on the spectral cue's matrices, libsvm against liblinear
 #      for the superpixel classifier, our boundary maps against the peer gPb port's.
@@ -14,7 +15,8 @@
 # Environment: BENCH_FRAMES (default 40), BENCH_OUT (out/bench), BENCH_MICRO=0 (skip the
 #   micro-benchmarks), BENCH_COMPARE=0 (skip the comparisons), BENCH_SVM_ROWS (20000: the
 #   unary-models stage's segmentation_samples), BENCH_MAXFLOW_FRAMES (3), HS_CACHE (the store
-#   with nyu-like's features, default ./cache; only read), PEER_DIR (../shared/data/peer).
+#   with nyu-like's features, default ./cache; only read), PEER_DIR (../shared/data/peer),
+#   BENCH_NYU_FRAMES (1449: the frames of the file whose reads at start, middle and end are timed).
 set -euo pipefail
 build=${1:-build}
 bin="$build/bin"
@@ -130,6 +132,17 @@ chain 1 0
 chain 2 0,1
 grep -ho 'proposals: per frame.*\|descriptors: per frame.*\|features: per frame.*' "$raw/chain-1.log" \
   | sed 's/^/  (1 thread) /' || true
+
+echo
+nyu_frames=${BENCH_NYU_FRAMES:-1449}
+echo "== reading a $nyu_frames-frame NYUv2 .mat: frames at its start, middle and end (one core) =="
+if taskset -c 0 "$build/bench/hs_bench_nyu_read" --frames "$nyu_frames" --dir "$tmp" \
+    > "$raw/nyu_read.json" 2> "$raw/nyu_read.log"; then
+  sed 's/^/  /' "$raw/nyu_read.json"
+else
+  echo "  FAILED: $raw/nyu_read.log"
+  rm -f "$raw/nyu_read.json"
+fi
 
 echo
 echo "== CRF learning on nyu-like (2 cores) =="

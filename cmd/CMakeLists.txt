@@ -4,9 +4,14 @@ add_library(hs_cmd_common STATIC common.cc)
 target_include_directories(hs_cmd_common PUBLIC ${CLI11_INCLUDE_DIR})
 target_link_libraries(hs_cmd_common PUBLIC hs_pipeline hs_core)
 
+# `hs_tools` builds every executable and nothing else (no test, no benchmark): what the
+# experiments need (`make demo`, `make paper` build it, not the whole tree).
+add_custom_target(hs_tools)
+
 # Tools that decode values by schema name link every schema, whole.
 function(hs_executable name source)
   add_executable(${name} ${source} $<TARGET_OBJECTS:hs_schemas_obj>)
+  add_dependencies(hs_tools ${name})
   target_link_libraries(${name} PRIVATE hs_cmd_common hs_pipeline)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 endfunction()

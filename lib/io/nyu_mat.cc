@@ -23,6 +23,7 @@
 #include <fstream>
 #include <initializer_list>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <set>
@@ -605,6 +606,32 @@ class H5Id {
   herr_t (*close_)(hid_t) = nullptr;
 };
 
+// Where each chunk of a chunked frame array is stored, read once from the file's chunk B-tree
+// (H5MetadataCheck::ReadChunkIndex): reading a frame is then a lookup here. HDF5 1.10 has no
+// cheap way to give it: H5Dget_chunk_info_by_coord walks the B-tree from its first chunk on every
+// call and H5Dget_storage_size walks all of it, so reading frame i cost O(i) and a 1449-frame
+// import O(N^2) (hours for NYU's file).
+struct ChunkIndex {
+  static constexpr uint64_t kAbsent = ~uint64_t{0};
+  struct Entry {
+    uint64_t address = kAbsent;  // relative to the base (the user block's end), as HDF5's
+    uint32_t size = 0;           // stored bytes
+    uint32_t mask = 0;           // bit i: filter i skipped
+  };
+  std::vector<hsize_t> chunk;   // a chunk's sides, HDF5's order
+  std::vector<hsize_t> grid;    // chunks along each dimension
+  std::vector<Entry> entries;   // one a grid cell, the last dimension fastest
+  uint64_t stored_bytes = 0;    // the chunks' stored sizes, summed
+  uint64_t nodes_read = 0;      // B-tree nodes read to build it
+
+  // The chunk at grid coordinates `at`.
+  const Entry& At(const std::vector<hsize_t>& at) const {
+    uint64_t cell = 0;
+    for (size_t k = 0; k < grid.size(); ++k) cell = cell * grid[k] + at[k];
+    return entries[cell];
+  }
+};
+
 // HDF5 1.10 trusts parts of a file's metadata that a damaged file gets wrong, and fuzzing found
 // two that cost more than an error: a local heap's free list that comes back to a block it
 // passed (HDF5 allocates list nodes until memory runs out: 8 GB from a 27 KB file, inside
@@ -658,79 +685,162 @@ class H5MetadataCheck {
     *readable = false;
     if (!Locate()) return std::optional<AttributeValue>();
     const uint64_t header = base_ + address;
-    const auto corrupt = [&](const std::string& what) {
-      return Error(StatusCode::kCorruption, Where{path_},
-                   "the object header at byte " + std::to_string(header) + " " + what +
-                       " (corrupt file)");
-    };
-    if (address >= file_size_ - base_ || !Read(header, 16)) return corrupt("is past the file");
-    if (b_.compare(0, 4, "OHDR") == 0) return std::optional<AttributeValue>();  // version 2
-    if (b_[0] != 1) return corrupt("is of no version HDF5 writes");
-    std::vector<std::pair<uint64_t, uint64_t>> chunks{{header + 16, Le(8, 4)}};
+    HS_ASSIGN_OR_RETURN(const std::optional<std::vector<Message>> messages, Messages(header));
+    if (!messages) return std::optional<AttributeValue>();  // version 2
     std::optional<AttributeValue> found;
-    for (size_t c = 0; c < chunks.size() && c < kMaxChunks; ++c) {
-      if (!Read(chunks[c].first, chunks[c].second)) return corrupt("continues past the file");
-      const std::string chunk = b_;
-      for (size_t p = 0; p + 8 <= chunk.size();) {
-        b_ = chunk;
-        const uint64_t type = Le(p, 2), length = Le(p + 2, 2);
-        const int flags = static_cast<unsigned char>(chunk[p + 4]);
-        const size_t body = p + 8;
-        if (length > chunk.size() - body || length % 8 != 0)
-          return corrupt("has a message that overruns its chunk or is not padded to 8 bytes");
-        if (type == 0x10 && length >= so_ + sl_)
-          chunks.emplace_back(base_ + Le(body, so_), Le(body + so_, sl_));
-        if (type == 0x0c) {
-          if ((flags & 0x02) != 0) return std::optional<AttributeValue>();  // shared
-          const std::string message = chunk.substr(body, length);
-          // Attribute() passes over what it cannot read; here that is Corruption.
-          if (message.size() < 9 || message[0] < 1 || message[0] > 3)
-            return corrupt("has an attribute of no known version or layout");
-          HS_RETURN_IF_ERROR(Attribute(header, message));
-          b_ = message;
-          const int version = static_cast<unsigned char>(b_[0]);
-          const auto padded = [version](uint64_t n) { return version == 1 ? (n + 7) / 8 * 8 : n; };
-          const uint64_t name_size = Le(2, 2), datatype = Le(4, 2), dataspace = Le(6, 2);
-          const uint64_t name_at = version == 3 ? 9 : 8;
-          std::string stored = message.substr(name_at, name_size);
-          stored.resize(std::strlen(stored.c_str()));
-          if (stored == name) {
-            if (version < 1 || version > 3 || datatype < 8 || dataspace < 2)
-              return corrupt("has an attribute of no known version or layout");
-            const uint64_t datatype_at = name_at + padded(name_size);
-            const uint64_t dataspace_at = datatype_at + padded(datatype);
-            const uint64_t value_at = dataspace_at + padded(dataspace);
-            AttributeValue v;
-            v.type_class = static_cast<unsigned char>(b_[datatype_at]) & 0x0f;
-            const int bits = static_cast<unsigned char>(b_[datatype_at + 1]);
-            v.size = Le(datatype_at + 4, 4);
-            v.is_signed = v.type_class == 0 && (bits & 0x08) != 0;
-            const int space_version = static_cast<unsigned char>(b_[dataspace_at]);
-            const uint64_t rank = static_cast<unsigned char>(b_[dataspace_at + 1]);
-            const uint64_t dims_at = space_version == 1 ? 8 : 4;
-            if ((space_version != 1 && space_version != 2) || dims_at + rank * sl_ > dataspace)
-              return corrupt("has an attribute with a damaged dataspace");
-            if ((v.type_class != 0 && v.type_class != 1 && v.type_class != 3) ||
-                (v.type_class != 3 && (bits & 0x01) != 0) ||  // big-endian numbers
-                (space_version == 2 && static_cast<unsigned char>(b_[dataspace_at + 3]) == 2))
-              return std::optional<AttributeValue>();  // for HDF5 to read
-            uint64_t elements = 1;
-            for (uint64_t r = 0; r < rank; ++r) {
-              const uint64_t d = Le(dataspace_at + dims_at + r * sl_, sl_);
-              if (d != 0 && elements > (message.size() / d))
-                return corrupt("has an attribute whose value is larger than its message");
-              elements *= d;
-            }
-            // Attribute() checked that the value fits in the message.
-            v.bytes = message.substr(value_at, elements * v.size);
-            found = std::move(v);
-          }
-        }
-        p = body + length;
+    for (const Message& m : *messages) {
+      if (m.type != 0x0c) continue;
+      if ((m.flags & 0x02) != 0) return std::optional<AttributeValue>();  // shared
+      const std::string& message = m.body;
+      // Attribute() passes over what it cannot read; here that is Corruption.
+      if (message.size() < 9 || message[0] < 1 || message[0] > 3)
+        return HeaderCorrupt(header, "has an attribute of no known version or layout");
+      HS_RETURN_IF_ERROR(Attribute(header, message));
+      b_ = message;
+      const int version = static_cast<unsigned char>(b_[0]);
+      const auto padded = [version](uint64_t n) { return version == 1 ? (n + 7) / 8 * 8 : n; };
+      const uint64_t name_size = Le(2, 2), datatype = Le(4, 2), dataspace = Le(6, 2);
+      const uint64_t name_at = version == 3 ? 9 : 8;
+      std::string stored = message.substr(name_at, name_size);
+      stored.resize(std::strlen(stored.c_str()));
+      if (stored != name) continue;
+      if (version < 1 || version > 3 || datatype < 8 || dataspace < 2)
+        return HeaderCorrupt(header, "has an attribute of no known version or layout");
+      const uint64_t datatype_at = name_at + padded(name_size);
+      const uint64_t dataspace_at = datatype_at + padded(datatype);
+      const uint64_t value_at = dataspace_at + padded(dataspace);
+      AttributeValue v;
+      v.type_class = static_cast<unsigned char>(b_[datatype_at]) & 0x0f;
+      const int bits = static_cast<unsigned char>(b_[datatype_at + 1]);
+      v.size = Le(datatype_at + 4, 4);
+      v.is_signed = v.type_class == 0 && (bits & 0x08) != 0;
+      const int space_version = static_cast<unsigned char>(b_[dataspace_at]);
+      const uint64_t rank = static_cast<unsigned char>(b_[dataspace_at + 1]);
+      const uint64_t dims_at = space_version == 1 ? 8 : 4;
+      if ((space_version != 1 && space_version != 2) || dims_at + rank * sl_ > dataspace)
+        return HeaderCorrupt(header, "has an attribute with a damaged dataspace");
+      if ((v.type_class != 0 && v.type_class != 1 && v.type_class != 3) ||
+          (v.type_class != 3 && (bits & 0x01) != 0) ||  // big-endian numbers
+          (space_version == 2 && static_cast<unsigned char>(b_[dataspace_at + 3]) == 2))
+        return std::optional<AttributeValue>();  // for HDF5 to read
+      uint64_t elements = 1;
+      for (uint64_t r = 0; r < rank; ++r) {
+        const uint64_t d = Le(dataspace_at + dims_at + r * sl_, sl_);
+        if (d != 0 && elements > (message.size() / d))
+          return HeaderCorrupt(header, "has an attribute whose value is larger than its message");
+        elements *= d;
       }
+      // Attribute() checked that the value fits in the message.
+      v.bytes = message.substr(value_at, elements * v.size);
+      found = std::move(v);
     }
     *readable = true;
     return found;
+  }
+
+  // The chunk index of the dataset whose object header is at `address` (relative to the base,
+  // as H5Oget_info gives it), an array of `dims` in chunks of `chunk` (both in HDF5's order), read
+  // in one pass: its data layout message (version 3, chunked: what MATLAB and matio write) names
+  // a version 1 B-tree whose leaves' keys give each chunk's place, stored size and filter mask.
+  // nullopt when the layout is another (a version 2 header, a version 4 layout and its other
+  // indices, a chunk shape other than `chunk`): HDF5 then finds each chunk. A tree that is not
+  // one (a node without its signature, of another type or level, visited twice) or that names a
+  // chunk off the array's chunk grid or twice is Corruption. Chunks the tree does not name are
+  // left absent: reading one is the reader's error. `where` names the array in messages.
+  StatusOr<std::optional<ChunkIndex>> ReadChunkIndex(uint64_t address,
+                                                     const std::vector<hsize_t>& dims,
+                                                     const std::vector<hsize_t>& chunk,
+                                                     const Where& where) {
+    if (!Locate() || address >= file_size_ - base_) return std::optional<ChunkIndex>();
+    const uint64_t header = base_ + address;
+    HS_ASSIGN_OR_RETURN(const std::optional<std::vector<Message>> messages, Messages(header));
+    if (!messages) return std::optional<ChunkIndex>();
+    const size_t rank = dims.size();
+    const Message* layout = nullptr;
+    for (const Message& m : *messages)
+      if (m.type == 0x08 && layout == nullptr) layout = &m;
+    // Version 3, class 2 (chunked): dimensionality (rank + 1, the last the element size), the
+    // B-tree's address, then the chunk's sides (4 bytes each).
+    if (layout == nullptr || rank == 0 || layout->body.size() < 3 + so_ ||
+        layout->body[0] != 3 || layout->body[1] != 2 ||
+        static_cast<unsigned char>(layout->body[2]) != rank + 1 ||
+        layout->body.size() < 3 + so_ + 4 * (rank + 1))
+      return std::optional<ChunkIndex>();
+    b_ = layout->body;
+    for (size_t k = 0; k < rank; ++k)
+      if (Le(3 + so_ + 4 * k, 4) != chunk[k]) return std::optional<ChunkIndex>();
+    const uint64_t root = Le(3, so_);
+    const auto corrupt = [&](uint64_t node, const std::string& problem) {
+      return Error(StatusCode::kCorruption, where,
+                   "the chunk index's B-tree node at byte " + std::to_string(node) + " " +
+                       problem + " (corrupt file)");
+    };
+    ChunkIndex index;
+    index.chunk = chunk;
+    index.grid.resize(rank);
+    uint64_t cells = 1;
+    for (size_t k = 0; k < rank; ++k) {
+      if (chunk[k] == 0) return std::optional<ChunkIndex>();
+      index.grid[k] = (dims[k] + chunk[k] - 1) / chunk[k];
+      if (index.grid[k] != 0 && cells > (uint64_t{1} << 32) / index.grid[k])
+        return std::optional<ChunkIndex>();
+      cells *= index.grid[k];
+    }
+    index.entries.assign(cells, ChunkIndex::Entry{});
+    const uint64_t undefined = so_ == 8 ? ~uint64_t{0} : 0xffffffffu;  // HDF5's undefined address
+    if (root == undefined) return std::optional<ChunkIndex>(std::move(index));  // nothing written
+    // Each node is read once; a tree of `cells` leaves' worth of entries has fewer nodes.
+    const size_t key_size = 8 + 8 * (rank + 1);
+    const uint64_t max_nodes = 2 * cells + 16;
+    std::set<uint64_t> seen;
+    std::vector<std::pair<uint64_t, int>> pending{{root, -1}};  // (address, expected level)
+    max_reads_ = reads_ + 2 * max_nodes + 16;
+    while (!pending.empty()) {
+      const auto [relative, expected_level] = pending.back();
+      pending.pop_back();
+      const uint64_t node = base_ + relative;
+      if (relative >= file_size_ - base_) return corrupt(node, "is past the end of the file");
+      if (!seen.insert(node).second) return corrupt(node, "is reached twice (a loop)");
+      if (seen.size() > max_nodes) return corrupt(node, "is one node too many for the array");
+      if (!Read(node, 8 + 2 * so_)) return corrupt(node, "runs past the end of the file");
+      if (b_.compare(0, 4, "TREE") != 0 || b_[4] != 1)
+        return corrupt(node, "is not a chunk B-tree node");
+      const int level = static_cast<unsigned char>(b_[5]);
+      const uint64_t entries = Le(6, 2);
+      if (expected_level >= 0 && level != expected_level)
+        return corrupt(node, "is at level " + std::to_string(level) + " under a node at level " +
+                                 std::to_string(expected_level + 1));
+      if (!Read(node + 8 + 2 * so_, entries * (key_size + so_) + key_size))
+        return corrupt(node, "runs past the end of the file");
+      ++index.nodes_read;
+      for (uint64_t e = 0; e < entries; ++e) {
+        const size_t key = e * (key_size + so_);
+        const uint64_t child = Le(key + key_size, so_);
+        if (level > 0) {
+          pending.emplace_back(child, level - 1);
+          continue;
+        }
+        uint64_t cell = 0;
+        for (size_t k = 0; k <= rank; ++k) {
+          const uint64_t offset = Le(key + 8 + 8 * k, 8);
+          if (k == rank) {
+            if (offset != 0) return corrupt(node, "names a chunk at a nonzero element offset");
+            break;
+          }
+          if (offset >= dims[k] || offset % chunk[k] != 0)
+            return corrupt(node, "names a chunk off the array's chunk grid");
+          cell = cell * index.grid[k] + offset / chunk[k];
+        }
+        ChunkIndex::Entry& entry = index.entries[cell];
+        if (entry.address != ChunkIndex::kAbsent)
+          return corrupt(node, "names one chunk twice");
+        entry.address = child;
+        entry.size = static_cast<uint32_t>(Le(key, 4));
+        entry.mask = static_cast<uint32_t>(Le(key + 4, 4));
+        index.stored_bytes += entry.size;
+      }
+    }
+    return std::optional<ChunkIndex>(std::move(index));
   }
 
  private:
@@ -767,6 +877,7 @@ class H5MetadataCheck {
   bool truncated_ = false;
 
   static constexpr uint64_t kFreeEnd = 1;  // HDF5's end of a free list on disk (H5HL_FREE_NULL)
+
   static constexpr int kMaxDepth = 16;
   static constexpr int kMaxNodes = 100000;
   static constexpr size_t kMaxChunks = 64;
@@ -778,13 +889,56 @@ class H5MetadataCheck {
     return v;
   }
   bool Read(uint64_t offset, size_t n) {
-    if (offset > file_size_ || n > file_size_ - offset || ++reads_ > kMaxNodes) return false;
+    if (offset > file_size_ || n > file_size_ - offset || ++reads_ > max_reads_) return false;
     b_.assign(n, '\0');
     in_.clear();
     in_.seekg(static_cast<std::streamoff>(offset));
     in_.read(b_.data(), static_cast<std::streamsize>(n));
     return in_.gcount() == static_cast<std::streamsize>(n);
   }
+  Status HeaderCorrupt(uint64_t header, const std::string& what) const {
+    return Error(StatusCode::kCorruption, Where{path_},
+                 "the object header at byte " + std::to_string(header) + " " + what +
+                     " (corrupt file)");
+  }
+
+  // One message of an object header: its type, flags and body.
+  struct Message {
+    uint64_t type = 0;
+    int flags = 0;
+    std::string body;
+  };
+  // The messages of the version 1 object header at byte `header`, its continuation chunks
+  // followed (at most kMaxChunks); nullopt for a version 2 header ("OHDR"). A header this cannot
+  // follow (past the file, of no version HDF5 writes, a message overrunning its chunk or not
+  // padded to 8 bytes) is Corruption, not HDF5's to decode.
+  StatusOr<std::optional<std::vector<Message>>> Messages(uint64_t header) {
+    if (header >= file_size_ || !Read(header, 16)) return HeaderCorrupt(header, "is past the file");
+    if (b_.compare(0, 4, "OHDR") == 0) return std::optional<std::vector<Message>>();
+    if (b_[0] != 1) return HeaderCorrupt(header, "is of no version HDF5 writes");
+    std::vector<std::pair<uint64_t, uint64_t>> chunks{{header + 16, Le(8, 4)}};
+    std::vector<Message> messages;
+    for (size_t c = 0; c < chunks.size() && c < kMaxChunks; ++c) {
+      if (!Read(chunks[c].first, chunks[c].second))
+        return HeaderCorrupt(header, "continues past the file");
+      const std::string chunk = b_;
+      for (size_t p = 0; p + 8 <= chunk.size();) {
+        b_ = chunk;
+        const uint64_t type = Le(p, 2), length = Le(p + 2, 2);
+        const int flags = static_cast<unsigned char>(chunk[p + 4]);
+        const size_t body = p + 8;
+        if (length > chunk.size() - body || length % 8 != 0)
+          return HeaderCorrupt(header,
+                               "has a message that overruns its chunk or is not padded to 8 bytes");
+        if (type == 0x10 && length >= so_ + sl_)
+          chunks.emplace_back(base_ + Le(body, so_), Le(body + so_, sl_));
+        messages.push_back(Message{type, flags, chunk.substr(body, length)});
+        p = body + length;
+      }
+    }
+    return std::optional<std::vector<Message>>(std::move(messages));
+  }
+
   // A symbol table entry at `at` of b_: link name offset, object header address, cache type,
   // reserved, scratch pad (for cache type 1: the group's B-tree and heap addresses).
   bool CachedGroup(size_t at, uint64_t* btree, uint64_t* heap) const {
@@ -959,7 +1113,8 @@ class H5MetadataCheck {
   std::string b_;
   size_t so_ = 8, sl_ = 8;
   uint64_t base_ = 0;
-  int reads_ = 0;
+  uint64_t reads_ = 0;
+  uint64_t max_reads_ = kMaxNodes;
   std::set<uint64_t> groups_, nodes_, headers_;
 };
 
@@ -1081,6 +1236,13 @@ struct H5Var {
   H5T_class_t type_class = H5T_NO_CLASS;
   size_t type_size = 0;
   bool type_signed = false;
+  // Frame arrays: what their first frame read learns of their storage (under the library mutex;
+  // hence mutable), read once rather than per frame.
+  struct Storage {
+    hsize_t stored_bytes = 0;          // all chunks' (or the data's) stored bytes
+    std::optional<ChunkIndex> chunks;  // chunked arrays whose B-tree is read here
+  };
+  mutable std::shared_ptr<const Storage> storage;
 };
 
 StatusOr<H5Var> DescribeH5(H5Id object, const Where& where, const MatioCall& call) {
@@ -1276,16 +1438,18 @@ StatusOr<std::vector<std::string>> ReadH5CellStrings(const H5Var& cell, const Wh
 // One frame of an H x W (x C) x N dataset, as MATLAB column-major (y fastest) into `out`.
 // Reads the slab [start, start + count) (HDF5's dimension order) of a chunked array whose chunks
 // each hold one frame (one along the frame dimension, HDF5's first), chunk by chunk: the raw
-// chunk (its place from H5Dget_chunk_info_by_coord, its bytes read here), inflated when deflated, its decoded size checked against its
-// shape, its part of the slab copied out. HDF5's own chunk path does not check that a chunk
-// decodes to its shape and reads past the decoded end when it is shorter (fuzz_nyu_mat73).
-// Returns false, having read nothing that counts, when the array is outside what this handles
-// (other filters, a stored type other than `memtype`, chunks spanning frames or of over 64 MiB);
-// HDF5 then reads it. A chunk without storage (never written) is Corruption.
-StatusOr<bool> ReadChunkedSlab(const H5Var& var, hid_t plist, hid_t type, hid_t memtype,
+// chunk (its place from the array's chunk index, `var.storage`, else from HDF5's lookup; its
+// bytes read here), inflated when deflated, its decoded size checked against its shape, its part
+// of the slab copied out. HDF5's own chunk path does not check that a chunk decodes to its shape
+// and reads past the decoded end when it is shorter (fuzz_nyu_mat73). Returns false, having read
+// nothing that counts, when the array is outside what this handles (other filters, chunks
+// spanning frames or of over 64 MiB; the caller has checked that the stored type is the one
+// read): HDF5 then reads it. A chunk without storage (never written) is Corruption.
+StatusOr<bool> ReadChunkedSlab(const H5Var& var, hid_t plist, hid_t type,
                                const std::vector<hsize_t>& start,
                                const std::vector<hsize_t>& count, void* out, uint64_t file_size,
-                               const Where& where, const MatioCall& call) {
+                               NyuMatReader::ReadStats* stats, const Where& where,
+                               const MatioCall& call) {
   constexpr uint64_t kMaxChunkBytes = uint64_t{64} << 20;
   const hid_t id = var.object.get();
   const size_t rank = start.size();
@@ -1346,8 +1510,21 @@ StatusOr<bool> ReadChunkedSlab(const H5Var& var, hid_t plist, hid_t type, hid_t 
     unsigned mask = 0;
     haddr_t address = HADDR_UNDEF;
     hsize_t stored = 0;
-    if (H5Dget_chunk_info_by_coord(id, origin.data(), &mask, &address, &stored) < 0)
-      return MatioFailure(StatusCode::kCorruption, where, "cannot find a chunk", call);
+    const ChunkIndex* index = var.storage && var.storage->chunks ? &*var.storage->chunks : nullptr;
+    if (index != nullptr) {
+      const ChunkIndex::Entry& entry = index->At(at);
+      if (entry.address != ChunkIndex::kAbsent) {
+        address = entry.address;
+        stored = entry.size;
+        mask = entry.mask;
+      }
+    } else {
+      // HDF5's own lookup walks the chunk index from its start: O(chunks before this one).
+      ++stats->hdf5_lookups;
+      if (H5Dget_chunk_info_by_coord(id, origin.data(), &mask, &address, &stored) < 0)
+        return MatioFailure(StatusCode::kCorruption, where, "cannot find a chunk", call);
+    }
+    ++stats->chunks;
     // A chunk never written would read as the fill value; a frame's data is all written (and
     // HDF5's fill path overran its buffer on a damaged fill message: fuzz_nyu_mat73).
     if (address == HADDR_UNDEF || stored == 0)
@@ -1409,8 +1586,38 @@ StatusOr<bool> ReadChunkedSlab(const H5Var& var, hid_t plist, hid_t type, hid_t 
   return true;
 }
 
+// What a frame array's storage is, learnt by its first frame read and kept in `var.storage`:
+// its stored bytes and, for chunked arrays in the layout MATLAB and matio write, its chunk index
+// read in one pass (H5MetadataCheck::ReadChunkIndex). Other layouts keep HDF5's per-chunk lookup.
+Status LearnStorage(const H5Var& var, H5D_layout_t layout, hid_t plist, uint64_t file_size,
+                    NyuMatReader::ReadStats* stats, const Where& where) {
+  if (var.storage) return Status::OK();
+  auto storage = std::make_shared<H5Var::Storage>();
+  const hid_t id = var.object.get();
+  const size_t rank = var.dims.size();
+  H5O_info_t info;
+  if (layout == H5D_CHUNKED && rank > 0 && H5Oget_info2(id, &info, H5O_INFO_BASIC) >= 0 &&
+      info.addr != HADDR_UNDEF) {
+    std::vector<hsize_t> chunk(rank), dims(rank);
+    if (H5Pget_chunk(plist, static_cast<int>(rank), chunk.data()) == static_cast<int>(rank)) {
+      for (size_t k = 0; k < rank; ++k) dims[k] = var.dims[rank - 1 - k];
+      HS_ASSIGN_OR_RETURN(storage->chunks, H5MetadataCheck(std::string(where.path), file_size)
+                                               .ReadChunkIndex(info.addr, dims, chunk, where));
+    }
+  }
+  if (storage->chunks) {
+    storage->stored_bytes = storage->chunks->stored_bytes;
+    stats->index_nodes += storage->chunks->nodes_read;
+  } else {
+    storage->stored_bytes = H5Dget_storage_size(id);  // a walk of HDF5's whole chunk index
+  }
+  var.storage = std::move(storage);
+  return Status::OK();
+}
+
 Status ReadH5FrameSlab(const H5Var& var, size_t frame_dim, int index, hid_t memtype, void* out,
-                       const Where& where, const MatioCall& call) {
+                       NyuMatReader::ReadStats* stats, const Where& where,
+                       const MatioCall& call) {
   const size_t rank = var.dims.size();
   std::vector<hsize_t> start(rank), count(rank);
   for (size_t k = 0; k < rank; ++k) {
@@ -1418,19 +1625,8 @@ Status ReadH5FrameSlab(const H5Var& var, size_t frame_dim, int index, hid_t memt
     start[h5] = k == frame_dim ? static_cast<hsize_t>(index) : 0;
     count[h5] = k == frame_dim ? 1 : var.dims[k];
   }
-  // A frame array stored in more bytes than the file holds is a damaged chunk index (HDF5 would
-  // then read past buffers of its own).
   std::error_code size_error;
   const uintmax_t file_size = std::filesystem::file_size(std::string(where.path), size_error);
-  const hsize_t stored = H5Dget_storage_size(var.object.get());
-  if (!size_error && stored > file_size) {
-    return Error(StatusCode::kCorruption, where,
-                 "the index claims " + std::to_string(stored) + " bytes of data in a file of " +
-                     std::to_string(file_size) + " (corrupt?)");
-  }
-  // Unchunked (contiguous or compact) data must be stored in exactly its elements' bytes: HDF5
-  // 1.10 reads a compact array's elements from its message without checking that the message
-  // holds them all (fuzz_nyu_mat73: SEGV under H5D__select_read).
   {
     H5Id plist(H5Dget_create_plist(var.object.get()), &H5Pclose);
     H5Id type(H5Dget_type(var.object.get()), &H5Tclose);
@@ -1463,6 +1659,20 @@ Status ReadH5FrameSlab(const H5Var& var, size_t frame_dim, int index, hid_t memt
                          " bytes for an array of " +
                          std::to_string(static_cast<uint64_t>(array_bytes)) + " (corrupt?)");
     }
+    if (!size_error && plist.valid())
+      HS_RETURN_IF_ERROR(LearnStorage(var, layout, plist.get(), file_size, stats, where));
+    // A frame array stored in more bytes than the file holds is a damaged chunk index (HDF5
+    // would then read past buffers of its own).
+    const hsize_t stored =
+        var.storage ? var.storage->stored_bytes : H5Dget_storage_size(var.object.get());
+    if (!size_error && stored > file_size) {
+      return Error(StatusCode::kCorruption, where,
+                   "the index claims " + std::to_string(stored) + " bytes of data in a file of " +
+                       std::to_string(file_size) + " (corrupt?)");
+    }
+    // Unchunked (contiguous or compact) data must be stored in exactly its elements' bytes:
+    // HDF5 1.10 reads a compact array's elements from its message without checking that the
+    // message holds them all (fuzz_nyu_mat73: SEGV under H5D__select_read).
     if (layout == H5D_COMPACT || layout == H5D_CONTIGUOUS) {
       uint64_t elements = type.valid() ? H5Tget_size(type.get()) : 0;
       for (size_t d : var.dims) elements = d != 0 && elements > UINT64_MAX / d ? 0 : elements * d;
@@ -1474,8 +1684,8 @@ Status ReadH5FrameSlab(const H5Var& var, size_t frame_dim, int index, hid_t memt
       }
     }
     if (layout == H5D_CHUNKED && !size_error && plist.valid() && type.valid()) {
-      HS_ASSIGN_OR_RETURN(const bool read, ReadChunkedSlab(var, plist.get(), type.get(), memtype,
-                                                           start, count, out, file_size, where,
+      HS_ASSIGN_OR_RETURN(const bool read, ReadChunkedSlab(var, plist.get(), type.get(), start,
+                                                           count, out, file_size, stats, where,
                                                            call));
       if (read) return Status::OK();
     }
@@ -1570,6 +1780,8 @@ struct NyuMatReader::State {
   H5Id file;
   H5Var images, depths, raw_depths, labels, instances;
 
+  mutable NyuMatReader::ReadStats stats;  // under the library mutex
+
   // Column-major staging for one frame; only used under the library mutex, hence mutable.
   mutable std::vector<uint8_t> u8_scratch;
   mutable std::vector<float> f32_scratch;
@@ -1595,6 +1807,11 @@ int NyuMatReader::height() const { return state_->height; }
 const std::vector<std::string>& NyuMatReader::names() const { return state_->names; }
 const std::vector<std::string>& NyuMatReader::scenes() const { return state_->scenes; }
 const std::vector<std::string>& NyuMatReader::scene_types() const { return state_->scene_types; }
+
+NyuMatReader::ReadStats NyuMatReader::read_stats() const {
+  MatioCall call;
+  return state_->stats;
+}
 
 StatusOr<NyuMatReader> NyuMatReader::Open(const std::string& path) {
   HS_ASSIGN_OR_RETURN(const MatVersion version, SniffMatVersion(path));
@@ -1728,25 +1945,21 @@ Status NyuMatReader::ReadFrameInto(int index, NyuImage* out) const {
     s.f32_scratch.resize(pixels);
     s.u16_scratch.resize(pixels);
 
-    HS_RETURN_IF_ERROR(ReadH5FrameSlab(s.images, 3, index, H5T_NATIVE_UINT8, s.u8_scratch.data(),
-                                       Where{s.path, kImages, index}, call));
+    // One array's slab of this frame (frame_dim: its frame dimension, MATLAB's order).
+    const auto slab = [&](const H5Var& var, const char* name, size_t frame_dim, hid_t memtype,
+                          void* scratch) {
+      return ReadH5FrameSlab(var, frame_dim, index, memtype, scratch, &s.stats,
+                             Where{s.path, name, index}, call);
+    };
+    HS_RETURN_IF_ERROR(slab(s.images, kImages, 3, H5T_NATIVE_UINT8, s.u8_scratch.data()));
     ColumnMajorToRowMajor(s.u8_scratch.data(), w, h, 3, out->rgb.data());
-
-    HS_RETURN_IF_ERROR(ReadH5FrameSlab(s.depths, 2, index, H5T_NATIVE_FLOAT, s.f32_scratch.data(),
-                                       Where{s.path, kDepths, index}, call));
+    HS_RETURN_IF_ERROR(slab(s.depths, kDepths, 2, H5T_NATIVE_FLOAT, s.f32_scratch.data()));
     ColumnMajorToRowMajor(s.f32_scratch.data(), w, h, 1, out->depth.data());
-
-    HS_RETURN_IF_ERROR(ReadH5FrameSlab(s.raw_depths, 2, index, H5T_NATIVE_FLOAT,
-                                       s.f32_scratch.data(), Where{s.path, kRawDepths, index},
-                                       call));
+    HS_RETURN_IF_ERROR(slab(s.raw_depths, kRawDepths, 2, H5T_NATIVE_FLOAT, s.f32_scratch.data()));
     ColumnMajorToRowMajor(s.f32_scratch.data(), w, h, 1, out->raw_depth.data());
-
-    HS_RETURN_IF_ERROR(ReadH5FrameSlab(s.labels, 2, index, H5T_NATIVE_UINT16, s.u16_scratch.data(),
-                                       Where{s.path, kLabels, index}, call));
+    HS_RETURN_IF_ERROR(slab(s.labels, kLabels, 2, H5T_NATIVE_UINT16, s.u16_scratch.data()));
     ColumnMajorToRowMajor(s.u16_scratch.data(), w, h, 1, out->labels.data());
-
-    HS_RETURN_IF_ERROR(ReadH5FrameSlab(s.instances, 2, index, H5T_NATIVE_UINT8, s.u8_scratch.data(),
-                                       Where{s.path, kInstances, index}, call));
+    HS_RETURN_IF_ERROR(slab(s.instances, kInstances, 2, H5T_NATIVE_UINT8, s.u8_scratch.data()));
     ColumnMajorToRowMajor(s.u8_scratch.data(), w, h, 1, out->instances.data());
   }
   return CheckFrameValues(*out, s.names.size(), s.path, index);

@@ -83,6 +83,18 @@ class NyuMatReader {
   // The same into *out, reusing its buffers (for loops over all frames).
   Status ReadFrameInto(int index, NyuImage* out) const;
 
+  // What this reader's frame reads have cost so far, for tests and benchmarks. A chunked array
+  // in the layout MATLAB and matio write has its chunk index (a B-tree) read once, in one pass,
+  // by the first frame read that needs it: index_nodes counts the nodes read, and every later
+  // frame costs the same whatever its index. Other layouts (HDF5's version 4 indices) have each
+  // chunk looked up through HDF5 (hdf5_lookups), whose lookup walks the index from its start.
+  struct ReadStats {
+    uint64_t index_nodes = 0;
+    uint64_t chunks = 0;  // chunks read
+    uint64_t hdf5_lookups = 0;
+  };
+  ReadStats read_stats() const;
+
  private:
   struct State;
   explicit NyuMatReader(std::unique_ptr<State> state);

@@ -103,6 +103,10 @@ StatusOr<std::unique_ptr<Environment>> Environment::Open(const std::string& dir_
     if (ec) return Status::IOError(fmt::format("{}: cannot create store: {}", dir_in, ec.message()));
   } else if (!fs::is_directory(dir_in, ec)) {
     return Status::InvalidArgument(fmt::format("{}: a store is a directory, this is a file", dir_in));
+  } else if ((!options.create || options.read_only) &&
+             !fs::exists(fs::path(dir_in) / "data.mdb", ec)) {
+    // A folder without LMDB's data file (an empty one, say) holds no store either.
+    return Status::NotFound(fmt::format("{}: no store here (run a stage first)", dir_in));
   }
   const std::string dir = fs::canonical(dir_in, ec).string();
   if (ec) return Status::IOError(fmt::format("{}: {}", dir_in, ec.message()));

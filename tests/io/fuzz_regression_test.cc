@@ -39,7 +39,8 @@
 //   nyu_mat73/chunk-decodes-short.mat     made by hand: a writer-made file whose rawDepths chunk
 //                                         shape says 1x4x3 where its chunks hold 1x4x2: HDF5
 //                                         returned the missing 16 bytes as whatever its buffer
-//                                         held, without an error
+//                                         held, without an error (now refused as the chunk index
+//                                         is read: its keys are off the stated grid)
 //   nyu_mat73/group-heap-address-undefined.mat  47 bytes inserted before the root heap, the
 //                                         root's symbol table message naming an undefined heap
 //                                         address: HDF5 read it from nowhere (ASan SEGV in
@@ -52,7 +53,8 @@
 //                                         (ASan overread of 20 bytes under H5Aexists)
 //   nyu_mat73/chunk-index-size-disagrees.mat  a damaged chunk index: H5Dread_chunk wrote more
 //                                         bytes than H5Dget_chunk_storage_size had said (ASan
-//                                         overflow of our buffer); chunks are now read by us
+//                                         overflow of our buffer); chunks are now read by us, and
+//                                         so is the index, whose damaged keys are refused
 //   nyu_mat73/truncated-file-hdf5-opens.mat  30 bytes short of its stated end, which HDF5 opened
 //                                         anyway; the walk skipped truncated files then (ASan
 //                                         overread under H5Aexists)
@@ -221,7 +223,10 @@ TEST(FuzzRegressionTest, Mat73ChunkThatInflatesShortOfItsShape) {
   const Status s = reader->ReadFrameInto(0, &frame);
   ExpectCleanError(s, path, "rawDepths");
   EXPECT_TRUE(s.IsCorruption()) << s.ToString();
-  EXPECT_NE(s.ToString().find("does not inflate to its shape"), std::string::npos) << s.ToString();
+  // Its chunk keys sit on the true 1x4x2 grid, not on the stated 1x4x3 one: the chunk index read
+  // here refuses that before any chunk is inflated (NyuMatFailureTest.DamagedChunkIndexIsCorruption
+  // covers a chunk that inflates short of its shape).
+  EXPECT_NE(s.ToString().find("off the array's chunk grid"), std::string::npos) << s.ToString();
 }
 
 TEST(FuzzRegressionTest, Mat73GroupHeapOutsideTheFile) {
@@ -252,7 +257,10 @@ TEST(FuzzRegressionTest, Mat73ChunkIndexPointingPastTheFile) {
   NyuImage frame;
   const Status first = reader->ReadFrameInto(0, &frame);
   ExpectCleanError(first, path, "images");
-  EXPECT_NE(first.ToString().find("runs past the end of the file"), std::string::npos)
+  // The damaged index's keys are refused as they are read (one names a chunk at a nonzero element
+  // offset), before any chunk's place is used.
+  EXPECT_TRUE(first.IsCorruption()) << first.ToString();
+  EXPECT_NE(first.ToString().find("the chunk index's B-tree node"), std::string::npos)
       << first.ToString();
   const Status second = reader->ReadFrameInto(1, &frame);
   ExpectCleanError(second, path, "frame 2");

@@ -388,6 +388,111 @@ TEST(NyuMatReaderTest, ConcurrentReadsAreCorrect) {
   EXPECT_EQ(mismatches.load(), 0);
 }
 
+// Reading a frame costs the same whatever its index: each array's chunk index (a B-tree) is read
+// once, in one pass, and no chunk is looked up through HDF5's own index, which walks the tree from
+// its first chunk on every lookup (reading frame i cost O(i), a 1449-frame import O(N^2): hours).
+// Counted in B-tree nodes read and HDF5 lookups, not in seconds.
+TEST(NyuMatReaderTest, FrameReadsCostTheSameAtAnyIndex) {
+  TempDir dir;
+  const std::string path = dir.File("many.mat");
+  constexpr int kMany = 300;  // a chunk tree of several levels (HDF5's nodes hold 64 chunks)
+  std::vector<NyuImage> frames;
+  for (int f = 0; f < kMany; ++f) frames.push_back(SyntheticFrame(f % 5));
+  ASSERT_TRUE(WriteSynthetic(path, frames).ok());
+
+  auto cost_of = [&](const std::vector<int>& order) {
+    StatusOr<NyuMatReader> reader = NyuMatReader::Open(path);
+    EXPECT_TRUE(reader.ok()) << reader.status().ToString();
+    std::vector<NyuMatReader::ReadStats> after;
+    NyuImage img;
+    for (int f : order) {
+      const Status s = reader->ReadFrameInto(f, &img);
+      EXPECT_TRUE(s.ok()) << s.ToString();
+      ExpectSameFrame(img, frames[f]);
+      after.push_back(reader->read_stats());
+    }
+    return after;
+  };
+  const auto first = cost_of({0});
+  const auto last = cost_of({kMany - 1});
+  ASSERT_EQ(first.size(), 1u);
+  ASSERT_EQ(last.size(), 1u);
+  EXPECT_EQ(first[0].hdf5_lookups, 0u);
+  EXPECT_EQ(last[0].hdf5_lookups, 0u);
+  // The first read builds the five arrays' indexes, whichever frame it is.
+  EXPECT_EQ(last[0].index_nodes, first[0].index_nodes);
+  EXPECT_EQ(last[0].chunks, first[0].chunks);
+  EXPECT_GT(first[0].index_nodes, 5u);  // more than one node an array: the trees have levels
+  // Every frame read after that reads no node and the same number of chunks.
+  std::vector<int> all;
+  for (int f = 0; f < kMany; f += 7) all.push_back(f);
+  all.push_back(kMany - 1);
+  const auto sweep = cost_of(all);
+  for (size_t i = 1; i < sweep.size(); ++i) {
+    SCOPED_TRACE("frame " + std::to_string(all[i] + 1));
+    EXPECT_EQ(sweep[i].index_nodes, sweep[0].index_nodes);
+    EXPECT_EQ(sweep[i].chunks - sweep[i - 1].chunks, first[0].chunks);
+    EXPECT_EQ(sweep[i].hdf5_lookups, 0u);
+  }
+}
+
+// The chunk index is read from the file by this reader, so a damaged one is its error to report:
+// a node without its signature, or naming a chunk off the array's grid, is Corruption naming the
+// array and the node, never a frame of wrong values; so are a chunk whose place runs past the
+// file, one whose stored bytes do not inflate to its shape, and an index claiming more bytes than
+// the file holds (the direct chunk reads' own checks, after the index).
+TEST(NyuMatFailureTest, DamagedChunkIndexIsCorruption) {
+  TempDir dir;
+  const std::string path = dir.File("labeled.mat");
+  std::vector<NyuImage> frames;
+  for (int f = 0; f < 100; ++f) frames.push_back(SyntheticFrame(f % 5));
+  ASSERT_TRUE(WriteSynthetic(path, frames).ok());
+  std::ifstream in(path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string tree("TREE\x01\x00", 6);  // a chunk B-tree leaf
+  const size_t at = bytes.find(tree);
+  ASSERT_NE(at, std::string::npos);
+  // The leftmost leaf (the first in the file): its first key holds the chunk at the origin, so
+  // its rank + 1 offsets are zero and the child address after them is not.
+  const size_t key_at = at + 24;  // after signature, type, level, count, two sibling addresses
+  const bool rank4 = bytes.substr(key_at + 8 + 8 * 4, 8) == std::string(8, '\0');
+  const size_t child_at = key_at + 8 + 8 * (rank4 ? 5 : 4);
+  struct Damage {
+    const char* name;
+    size_t at;
+    std::string value;
+    const char* expected;
+  };
+  for (const Damage& d : {
+           Damage{"signature", at + 3, "X", "is not a chunk B-tree node"},
+           // The first offset's top byte: a chunk far past the array.
+           Damage{"offset", key_at + 8 + 7, "\x40", "off the array's chunk grid"},
+           // The chunk's address: far past the end of the file.
+           Damage{"address", child_at + 4, "\x10", "runs past the end of the file"},
+           // Its stored size: 5 bytes of its deflated stream.
+           Damage{"size", key_at, std::string("\x05\x00\x00\x00", 4),
+                  "does not inflate to its shape"},
+           // Its stored size: more than the file.
+           Damage{"stored", key_at + 3, "\x7f", "the index claims"}}) {
+    SCOPED_TRACE(d.name);
+    std::string damaged = bytes;
+    damaged.replace(d.at, d.value.size(), d.value);
+    const std::string bad = dir.File(std::string("bad_") + d.name + ".mat");
+    std::ofstream(bad, std::ios::binary).write(damaged.data(),
+                                               static_cast<std::streamsize>(damaged.size()));
+    StatusOr<NyuMatReader> reader = NyuMatReader::Open(bad);
+    ASSERT_TRUE(reader.ok()) << reader.status().ToString();
+    Status s;
+    NyuImage img;
+    for (int f = 0; f < reader->num_frames() && s.ok(); ++f) s = reader->ReadFrameInto(f, &img);
+    ASSERT_FALSE(s.ok());
+    EXPECT_TRUE(s.IsCorruption()) << s.ToString();
+    EXPECT_TRUE(Contains(s.message(), bad + ": variable '")) << s.message();
+    EXPECT_TRUE(Contains(s.message(), d.expected)) << s.message();
+    EXPECT_EQ(s.message().find('\n'), std::string::npos) << s.message();
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Compression, NyuMatRoundTripTest, testing::Bool(),
                          [](const testing::TestParamInfo<bool>& info) {
                            return info.param ? std::string("Zlib") : std::string("None");

@@ -1,6 +1,7 @@
 // hs-cache end to end over a store written by the fixture stage: ls, show, verify, rm, stats,
 // and how it finds the store (--cache, HS_CACHE).
 #include <cstdlib>
+#include <filesystem>
 
 #include <gtest/gtest.h>
 
@@ -82,6 +83,16 @@ TEST(HsCacheTest, FindsTheStoreThroughHsCacheAndRefusesToInventOne) {
   EXPECT_EQ(none.exit_code, 1);
   EXPECT_NE(none.err.find("absent"), std::string::npos) << none.err;
   EXPECT_EQ(none.err.find('\n'), none.err.size() - 1) << "one line: " << none.err;
+  EXPECT_NE(none.err.find("no store here"), std::string::npos) << none.err;
+
+  // An existing folder that holds no store (mktemp -d) gets the same line, and stays empty.
+  const std::string empty = dir.Sub("empty");
+  std::filesystem::create_directories(empty);
+  auto in_empty = RunProcess({HS_CACHE_BIN, "--cache", empty, "ls"});
+  EXPECT_EQ(in_empty.exit_code, 1);
+  EXPECT_NE(in_empty.err.find(empty + ": no store here"), std::string::npos) << in_empty.err;
+  EXPECT_EQ(in_empty.err.find('\n'), in_empty.err.size() - 1) << "one line: " << in_empty.err;
+  EXPECT_TRUE(std::filesystem::is_empty(empty));
 
   auto usage = RunProcess({HS_CACHE_BIN, "--cache", cache, "frobnicate"});
   EXPECT_NE(usage.exit_code, 0);
