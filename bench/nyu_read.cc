@@ -25,14 +25,7 @@ double Seconds(std::chrono::steady_clock::time_point since) {
 // A frame with some texture (so that zlib has work, as on real frames) that differs per frame.
 hs::NyuImage Frame(int f, int width, int height) {
   hs::NyuImage img;
-  img.width = width;
-  img.height = height;
-  const size_t n = static_cast<size_t>(width) * height;
-  img.rgb.resize(n * 3);
-  img.depth.resize(n);
-  img.raw_depth.resize(n);
-  img.labels.resize(n);
-  img.instances.resize(n);
+  img.Resize(width, height);
   uint32_t h = 2166136261u ^ static_cast<uint32_t>(f);
   for (int y = 0; y < height; ++y) {
     for (int x = 0; x < width; ++x) {

@@ -70,14 +70,8 @@ void WriteLabeled(const fs::path& path, int w, int h, int frames, bool compress)
   if (!writer.ok()) return Check(writer.status());
   for (int f = 0; f < frames; ++f) {
     hs::NyuImage img;
-    img.width = w;
-    img.height = h;
+    img.Resize(w, h);
     const size_t n = static_cast<size_t>(w) * h;
-    img.rgb.resize(n * 3);
-    img.depth.resize(n);
-    img.raw_depth.resize(n);
-    img.labels.resize(n);
-    img.instances.resize(n);
     for (size_t i = 0; i < n; ++i) {
       for (int c = 0; c < 3; ++c) img.rgb[i * 3 + c] = static_cast<uint8_t>(i * 7 + c * 40 + f);
       img.depth[i] = 1.0f + 0.01f * static_cast<float>(i);

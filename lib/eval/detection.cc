@@ -50,6 +50,48 @@ PrecisionRecall ReleaseCounts(const std::vector<int>& true_labels,
   return Finish(tp, fp, fn, base_recall);
 }
 
+ThresholdChoice BestReleaseThreshold(const std::vector<int>& true_labels,
+                                     const std::vector<int>& hypothesis_labels,
+                                     const std::vector<double>& scores, double base_recall) {
+  const size_t n = std::min({true_labels.size(), hypothesis_labels.size(), scores.size()});
+  int64_t positives = 0;
+  for (size_t i = 0; i < n; ++i) positives += true_labels[i] != 0;
+  // Lowering the threshold past a candidate's score labels it: a true positive when its
+  // hypothesis is its class, a false positive when it is background, no change otherwise (a
+  // positive labelled the wrong class stays a false negative, as in ReleaseCounts).
+  std::vector<size_t> order(n);
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return scores[a] > scores[b]; });
+  ThresholdChoice best;
+  best.figures = Finish(0, 0, positives, base_recall);
+  int64_t tp = 0, fp = 0;
+  for (size_t r = 0; r < n; ++r) {
+    const size_t i = order[r];
+    if (true_labels[i] == 0) {
+      ++fp;
+    } else if (hypothesis_labels[i] == true_labels[i]) {
+      ++tp;
+    }
+    // Candidates of equal score are labelled together.
+    if (r + 1 < n && scores[order[r + 1]] == scores[i]) continue;
+    const PrecisionRecall at = Finish(tp, fp, positives - tp, base_recall);
+    if (at.f1 > best.figures.f1) {
+      best.figures = at;
+      best.threshold = scores[i];
+    }
+  }
+  return best;
+}
+
+std::vector<int> ApplyThreshold(const std::vector<int>& hypothesis_labels,
+                                const std::vector<double>& scores, double threshold) {
+  std::vector<int> labels(hypothesis_labels.size(), 0);
+  for (size_t i = 0; i < labels.size() && i < scores.size(); ++i)
+    if (scores[i] >= threshold) labels[i] = hypothesis_labels[i];
+  return labels;
+}
+
 PrecisionRecall ReleaseCountsOfClass(const std::vector<int>& true_labels,
                                      const std::vector<int>& predicted, int label) {
   int64_t tp = 0, fp = 0, fn = 0;

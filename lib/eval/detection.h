@@ -24,6 +24,7 @@
 // Thread-safety: pure functions.
 #pragma once
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,21 @@ PrecisionRecall ReleaseCounts(const std::vector<int>& true_labels,
 // The same for one class (recall not multiplied).
 PrecisionRecall ReleaseCountsOfClass(const std::vector<int>& true_labels,
                                      const std::vector<int>& predicted, int label);
+
+// A decision by threshold: candidate i is labelled hypothesis_labels[i] (its best object class)
+// when scores[i] >= threshold, else background. BestReleaseThreshold picks, among the scores
+// themselves (and +infinity: label nothing), the threshold of the highest release F1 over the
+// (true, hypothesis, score) triples, recall times `base_recall`; ties go to the higher
+// threshold. ApplyThreshold gives the labels it implies.
+struct ThresholdChoice {
+  double threshold = INFINITY;
+  PrecisionRecall figures;
+};
+ThresholdChoice BestReleaseThreshold(const std::vector<int>& true_labels,
+                                     const std::vector<int>& hypothesis_labels,
+                                     const std::vector<double>& scores, double base_recall);
+std::vector<int> ApplyThreshold(const std::vector<int>& hypothesis_labels,
+                                const std::vector<double>& scores, double threshold);
 
 struct LabelledBox {
   int label = 0;       // class, >= 1

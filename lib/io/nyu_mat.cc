@@ -1764,6 +1764,17 @@ void RowMajorToColumnMajor(const T* in, int width, int height, int channels, T* 
 
 void SetMatioLogHook(MatioLogHook hook) { g_log_hook.store(hook); }
 
+void NyuImage::Resize(int w, int h) {
+  width = w;
+  height = h;
+  const size_t n = static_cast<size_t>(std::max(w, 0)) * static_cast<size_t>(std::max(h, 0));
+  rgb.resize(n * 3);
+  depth.resize(n);
+  raw_depth.resize(n);
+  labels.resize(n);
+  instances.resize(n);
+}
+
 // =============================================================================================
 // NyuMatReader
 
@@ -1929,13 +1940,7 @@ Status NyuMatReader::ReadFrameInto(int index, NyuImage* out) const {
   }
   const int w = s.width, h = s.height;
   const size_t pixels = static_cast<size_t>(w) * h;
-  out->width = w;
-  out->height = h;
-  out->rgb.resize(pixels * 3);
-  out->depth.resize(pixels);
-  out->raw_depth.resize(pixels);
-  out->labels.resize(pixels);
-  out->instances.resize(pixels);
+  out->Resize(w, h);
   out->scene = s.scenes[index];
   out->scene_type = s.scene_types[index];
   out->accel = s.accel[index];

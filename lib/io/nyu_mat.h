@@ -47,6 +47,10 @@ struct NyuImage {
   std::string scene;                // e.g. "bedroom_0001", UTF-8
   std::string scene_type;           // e.g. "bedroom", UTF-8
   std::array<float, 4> accel = {};  // accelData row of this frame
+
+  // Sets width and height and sizes every plane for them (values kept where the size does not
+  // change; new elements zero).
+  void Resize(int w, int h);
 };
 
 // matio and HDF5 report problems through a log callback. This file always collects those lines

@@ -14,6 +14,8 @@
 #include "lib/core/thread_pool.h"
 #include "lib/crf/learning.h"
 #include "lib/crf/map_inference.h"
+#include "lib/eval/detection.h"
+#include "lib/geometry/iou3d.h"
 #include "lib/pipeline/features_stage.h"
 #include "lib/pipeline/frame_data.h"
 #include "lib/pipeline/model_from.h"
@@ -127,14 +129,24 @@ StatusOr<FrameScene> SceneOf(const Configuration& config, const holiscene::Frame
 struct TrainingSet {
   std::vector<crf::TrainingScene> scenes;
   std::vector<std::string> frames;
+  // Per scene, its evaluated truth and how much of it the scene's candidates cover (the base
+  // recall's counts; candidates configurations only).
+  std::vector<int64_t> objects, covered;
   int nodes = 0;
+  void Add(const TrainingSet& from, size_t n) {
+    scenes.push_back(from.scenes[n]);
+    frames.push_back(from.frames[n]);
+    objects.push_back(from.objects[n]);
+    covered.push_back(from.covered[n]);
+    nodes += from.scenes[n].graph.num_objects();
+  }
 };
 
 StatusOr<TrainingSet> TrainingScenes(const Configuration& config,
                                      const holiscene::ContextTables& tables,
                                      const holiscene::CrfConfig& crf,
                                      const std::vector<const holiscene::FrameUnaries*>& frames,
-                                     const StageKey& features) {
+                                     const StageKey& features, double match_iou) {
   TrainingSet set;
   const int C = tables.classes();
   for (const holiscene::FrameUnaries* f : frames) {
@@ -158,35 +170,68 @@ StatusOr<TrainingSet> TrainingScenes(const Configuration& config,
     set.nodes += t.graph.num_objects();
     set.scenes.push_back(std::move(t));
     set.frames.push_back(f->frame_id());
+    int64_t covered = 0, objects = 0;
+    if (config.on_candidates)
+      CoveredTruth(*f, crf.learning().train_k(), match_iou, C, &covered, &objects);
+    set.covered.push_back(covered);
+    set.objects.push_back(objects);
   }
   return set;
 }
 
-// Accuracy of MAP labels against the scenes' truth.
-holiscene::CrfValidationCell Validate(const std::vector<crf::TrainingScene>& scenes,
-                                      const Eigen::VectorXd& w, const Configuration& config,
+// Accuracy of MAP labels against the scenes' truth; on candidates also the release F1 of the MAP
+// labels and of the best threshold on the max-marginal margin (lib/eval/detection.h), recall
+// times the scenes' base recall. The loss is what the grid's choice minimises: 1 - object
+// accuracy on truth, 1 - the better F1 on candidates, plus 1 - scene accuracy with a scene.
+holiscene::CrfValidationCell Validate(const TrainingSet& set, const Eigen::VectorXd& w,
+                                      const Configuration& config,
                                       const crf::MapOptions& map_options, int threads) {
+  const std::vector<crf::TrainingScene>& scenes = set.scenes;
   std::vector<crf::MapResult> results(scenes.size());
   (void)ParallelFor(static_cast<int64_t>(scenes.size()), threads, [&](int64_t n) {
     results[n] = crf::SolveMap(crf::PotentialsOf(scenes[n].graph, w), map_options);
     return Status::OK();
   });
-  int64_t nodes = 0, correct = 0, scenes_right = 0;
+  int64_t nodes = 0, correct = 0, scenes_right = 0, objects = 0, covered = 0;
+  std::vector<int> truth, map_labels, hypotheses;
+  std::vector<double> margins;
   for (size_t n = 0; n < scenes.size(); ++n) {
-    const crf::Labeling& truth = scenes[n].truth;
-    for (size_t i = 0; i < truth.objects.size(); ++i) {
+    const crf::Labeling& t = scenes[n].truth;
+    const crf::MapResult& r = results[n];
+    for (size_t i = 0; i < t.objects.size(); ++i) {
       ++nodes;
-      correct += results[n].labeling.objects[i] == truth.objects[i];
+      correct += r.labeling.objects[i] == t.objects[i];
+      if (!config.on_candidates) continue;
+      truth.push_back(t.objects[i]);
+      map_labels.push_back(r.labeling.objects[i]);
+      const auto& mm = r.object_max_marginals;
+      int best = 1;  // the best object label by max-marginal, as hs-score's hypotheses
+      for (int l = 2; l < mm.rows(); ++l)
+        if (mm(l, i) > mm(best, i)) best = l;
+      hypotheses.push_back(best);
+      margins.push_back(mm.rows() > 1 ? mm(best, i) - mm(0, i) : -INFINITY);
     }
-    scenes_right += results[n].labeling.scene == truth.scene;
+    scenes_right += r.labeling.scene == t.scene;
+    objects += set.objects[n];
+    covered += set.covered[n];
   }
   holiscene::CrfValidationCell cell;
-  const double objects = nodes > 0 ? double(correct) / nodes : 1.0;
+  const double accuracy = nodes > 0 ? double(correct) / nodes : 1.0;
   const double scene = scenes.empty() ? 1.0 : double(scenes_right) / scenes.size();
-  cell.set_object_accuracy(config.HasObjectVariables() ? objects : -1);
+  cell.set_object_accuracy(config.HasObjectVariables() ? accuracy : -1);
   cell.set_scene_accuracy(config.HasSceneVariable() ? scene : -1);
-  cell.set_loss((config.HasObjectVariables() ? 1 - objects : 0) +
-                (config.HasSceneVariable() ? 1 - scene : 0));
+  double object_loss = config.HasObjectVariables() ? 1 - accuracy : 0;
+  if (config.on_candidates) {
+    const double base_recall = objects > 0 ? double(covered) / objects : 0.0;
+    const PrecisionRecall map = ReleaseCounts(truth, map_labels, base_recall);
+    const ThresholdChoice by_threshold =
+        BestReleaseThreshold(truth, hypotheses, margins, base_recall);
+    cell.set_map_f1(map.f1);
+    cell.set_threshold(by_threshold.threshold);
+    cell.set_threshold_f1(by_threshold.figures.f1);
+    object_loss = 1 - std::max(map.f1, by_threshold.figures.f1);
+  }
+  cell.set_loss(object_loss + (config.HasSceneVariable() ? 1 - scene : 0));
   return cell;
 }
 
@@ -358,7 +403,9 @@ StatusOr<std::unique_ptr<holiscene::CrfModel>> LearnModel(
   const holiscene::CrfLearningConfig& lc = crf.learning();
   const Configuration& config = entry.configuration;
   const int threads = ResolveThreads(context.runner.threads);
-  HS_ASSIGN_OR_RETURN(TrainingSet all, TrainingScenes(config, tables, crf, train, features));
+  const double match_iou = context.experiment->features().match_iou();
+  HS_ASSIGN_OR_RETURN(TrainingSet all,
+                      TrainingScenes(config, tables, crf, train, features, match_iou));
   if (all.scenes.empty())
     return Status::FailedPrecondition(fmt::format(
         "crf-model \"{}\": no training frame has what it needs (ground-truth cuboids, or a known "
@@ -379,14 +426,14 @@ StatusOr<std::unique_ptr<holiscene::CrfModel>> LearnModel(
   HS_RETURN_IF_ERROR(learning.Load());
   auto model = std::make_unique<holiscene::CrfModel>();
   double best_c = cs[0], best_epsilon = epsilons[0];
+  holiscene::CrfValidationCell best_cell;
   TrainingSet fit, held;
   const int cells = static_cast<int>(cs.size() * epsilons.size());
   if (cells > 1) {
     for (size_t n = 0; n < all.scenes.size(); ++n) {
       TrainingSet& to = InValidation(context.experiment->seed(), all.frames[n],
                                      lc.validation_fraction()) ? held : fit;
-      to.scenes.push_back(all.scenes[n]);
-      to.frames.push_back(all.frames[n]);
+      to.Add(all, n);
     }
     if (fit.scenes.empty() || held.scenes.empty())
       return Status::FailedPrecondition(fmt::format(
@@ -404,12 +451,17 @@ StatusOr<std::unique_ptr<holiscene::CrfModel>> LearnModel(
           HS_ASSIGN_OR_RETURN(crf::LearningState s,
                               learning.Learn(fit.scenes, OptionsOf(lc, c, epsilon, threads),
                                              config.initial_weights));
-          v = Validate(held.scenes, s.weights, config, map_options, threads);
+          v = Validate(held, s.weights, config, map_options, threads);
           v.set_c(c);
           v.set_epsilon(epsilon);
           v.set_iterations(s.iteration);
-          spdlog::info("crf-model \"{}\": C {} epsilon {}: validation objects {:.4f} scenes {:.4f}",
-                       config.name, c, epsilon, v.object_accuracy(), v.scene_accuracy());
+          spdlog::info("crf-model \"{}\": C {} epsilon {}: validation objects {:.4f} scenes "
+                       "{:.4f}{}", config.name, c, epsilon, v.object_accuracy(),
+                       v.scene_accuracy(),
+                       config.on_candidates
+                           ? fmt::format(" F1 {:.4f} (MAP) {:.4f} (threshold {:.4g})", v.map_f1(),
+                                         v.threshold_f1(), v.threshold())
+                           : std::string());
           HS_RETURN_IF_ERROR(learning.CellDone(v));
         }
         *model->add_validation() = v;
@@ -417,6 +469,7 @@ StatusOr<std::unique_ptr<holiscene::CrfModel>> LearnModel(
           best_loss = v.loss();
           best_c = c;
           best_epsilon = epsilon;
+          best_cell = v;
         }
         ++cell;
       }
@@ -435,6 +488,13 @@ StatusOr<std::unique_ptr<holiscene::CrfModel>> LearnModel(
   model->set_train_frames(static_cast<int>(all.scenes.size()));
   model->set_train_nodes(all.nodes);
   model->set_validation_frames(static_cast<int>(held.scenes.size()));
+  if (config.on_candidates) {
+    // The threshold of the chosen cell (learned on the fitting part, chosen on the validation
+    // part) decides when it beat the MAP labels there; without a grid there is no validation.
+    const bool threshold = cells > 1 && best_cell.threshold_f1() > best_cell.map_f1();
+    model->set_decision(threshold ? "threshold" : "map");
+    if (threshold) model->set_decision_threshold(best_cell.threshold());
+  }
   return model;
 }
 
@@ -466,6 +526,21 @@ Status RequireModelFrom(ArtifactStore& store, const StageKey& key, const std::st
 }
 
 }  // namespace
+
+void CoveredTruth(const holiscene::FrameUnaries& frame, int k, double match_iou, int classes,
+                  int64_t* covered, int64_t* objects) {
+  const int n = std::min(k, frame.candidates_size());
+  std::vector<Cuboid> candidates;
+  for (int i = 0; i < n; ++i) candidates.push_back(CuboidFromProto(frame.candidates(i).cuboid()));
+  *covered = *objects = 0;
+  for (const holiscene::CuboidUnaries& t : frame.truth()) {
+    if (t.true_class() < 1 || t.true_class() > classes) continue;
+    ++*objects;
+    const Cuboid truth = CuboidFromProto(t.cuboid());
+    *covered += std::any_of(candidates.begin(), candidates.end(),
+                            [&](const Cuboid& c) { return IoU3d(c, truth) >= match_iou; });
+  }
+}
 
 std::vector<int> CrfScoreKs(const holiscene::CrfConfig& crf) {
   if (crf.inference().k_size() == 0) return {8, 15, 30, 50};

@@ -16,7 +16,10 @@
 // cuboids (label = its class); "candidates" configurations its first crf.learning.train_k
 // candidates (label = features' true_class: the class of a ground-truth cuboid with 3D IoU >=
 // features.match_iou, else 0). The loss added to the unaries in learning only: 0-1 on the scene
-// and 0-1 per cuboid against that label. Training frames' unaries are out-of-fold (the features
+// and 0-1 per cuboid against that label. C and epsilon are chosen on the validation frames by
+// object accuracy on truth and by release F1 on candidates, where the model also keeps its
+// decision rule (CrfModel.decision: MAP labels, or a threshold on the max-marginal margin, the
+// one of the better F1 there). Training frames' unaries are out-of-fold (the features
 // stage), never from a model that saw the frame. Frames of unknown scene type are left out of
 // configurations with a scene variable.
 // With crf.model_from, the tables and weights are another experiment's (same store).
@@ -35,7 +38,7 @@
 namespace hs {
 
 inline constexpr int kCrfTablesCodeVersion = 1;
-inline constexpr int kCrfModelCodeVersion = 2;
+inline constexpr int kCrfModelCodeVersion = 3;
 inline constexpr int kCrfScoresCodeVersion = 3;
 
 // The experiment's CRF configurations, each with its model and scores keys.
@@ -72,6 +75,12 @@ StatusOr<std::vector<StageRunSummary>> RunCrfTrainingStages(const StageContext& 
 // hs-score: the scores of every configuration (or of those named).
 StatusOr<std::vector<StageRunSummary>> RunCrfScoresStages(const StageContext& context,
                                                           const std::vector<std::string>& only = {});
+
+// Of a frame's evaluated ground-truth cuboids (classes 1..classes), how many (*objects) and how
+// many one of its first k candidates overlaps with 3D IoU >= match_iou (*covered): the base
+// recall's counts.
+void CoveredTruth(const holiscene::FrameUnaries& frame, int k, double match_iou, int classes,
+                  int64_t* covered, int64_t* objects);
 
 // The configurations' candidate counts (crf.inference.k or {8, 15, 30, 50}).
 std::vector<int> CrfScoreKs(const holiscene::CrfConfig& crf);

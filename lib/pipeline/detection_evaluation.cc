@@ -19,6 +19,8 @@
 namespace hs {
 namespace {
 
+constexpr char kBaselineThreshold[] = "baseline, threshold";
+
 // One frame's labels under one configuration at one K.
 struct FrameLabelsAtK {
   std::vector<int> labels;             // per considered candidate
@@ -29,22 +31,33 @@ struct FrameLabelsAtK {
 // The baseline: argmax over classes of a * seg_l + b * geo_l + bias_l, scored by the softmax.
 FrameLabelsAtK Baseline(const holiscene::FrameUnaries& f, int k, const UnaryEvaluation& u) {
   FrameLabelsAtK out;
-  const int C = static_cast<int>(u.classes.size());
+  const ScoreCombination m{u.weight_segmentation, u.weight_geometry, u.bias};
   const int n = std::min(k, f.candidates_size());
   for (int i = 0; i < n; ++i) {
     const holiscene::CuboidUnaries& c = f.candidates(i);
-    std::vector<double> s(C);
-    for (int l = 0; l < C; ++l)
-      s[l] = u.weight_segmentation * c.segmentation(l + 1) + u.weight_geometry * c.geometry(l) +
-             (l < static_cast<int>(u.bias.size()) ? u.bias[l] : 0.0);
-    const int best = static_cast<int>(std::max_element(s.begin(), s.end()) - s.begin());
-    double z = 0;
-    for (double v : s) z += std::exp(v - s[best]);
+    double p = 0;
+    const int best = m.PredictWithProbability(c.segmentation().data() + 1, c.geometry().data(), &p);
     out.labels.push_back(best + 1);
-    out.detections.push_back({best + 1, 1.0 / z, CuboidFromProto(c.cuboid())});
+    out.detections.push_back({best + 1, p, CuboidFromProto(c.cuboid())});
     out.hypotheses.push_back(out.detections.back());
   }
   return out;
+}
+
+// The labels a threshold decision gives: a candidate is its hypothesis' class when the
+// hypothesis' score (max-marginal margin) is >= threshold, else background.
+FrameLabelsAtK ByThreshold(FrameLabelsAtK l, double threshold) {
+  std::vector<int> classes;
+  std::vector<double> scores;
+  for (const LabelledBox& h : l.hypotheses) {
+    classes.push_back(h.label);
+    scores.push_back(h.score);
+  }
+  l.labels = ApplyThreshold(classes, scores, threshold);
+  l.detections.clear();
+  for (const LabelledBox& h : l.hypotheses)
+    if (h.score >= threshold) l.detections.push_back(h);
+  return l;
 }
 
 StatusOr<FrameLabelsAtK> FromScores(ArtifactStore& store, const StageKey& scores,
@@ -103,7 +116,20 @@ StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context) {
       configs.push_back(&entry);
       e.configurations.push_back(entry.configuration.name);
     }
+  // Last, the baseline again, labelled by its threshold (chosen on the training frames).
+  e.configurations.push_back(kBaselineThreshold);
   const int n_configs = static_cast<int>(e.configurations.size());
+  const int thresholded_baseline = n_configs - 1;
+  // Each configuration's decision rule, from its model (the baseline: its argmax).
+  e.decisions.push_back({"argmax", NAN});
+  for (const CrfStageKeys::Entry* entry : configs) {
+    holiscene::CrfModel model;
+    HS_RETURN_IF_ERROR(store.Get(entry->model.ItemKey("model"), &model));
+    const bool threshold = model.decision() == "threshold";
+    e.decisions.push_back({threshold ? "threshold" : "map",
+                           threshold ? model.decision_threshold() : NAN});
+  }
+  e.decisions.push_back({"threshold", unaries.baseline_threshold});
 
   // The truth of every frame.
   std::vector<std::vector<LabelledBox>> truth(frames.size());
@@ -149,9 +175,15 @@ StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context) {
         ++e.amodal_objects;
       }
   }
-  auto labels_of = [&](int config, size_t f, int k) -> StatusOr<FrameLabelsAtK> {
-    if (config == 0) return Baseline(*frames[f], k, unaries);
-    return FromScores(store, configs[config - 1]->scores, *frames[f], k);
+  // A configuration's labels by its decision rule, and by MAP (the same for the baseline and
+  // for MAP decisions).
+  auto labels_of = [&](int config, size_t f, int k, FrameLabelsAtK* map) -> Status {
+    if (config == 0 || config == thresholded_baseline) {
+      *map = Baseline(*frames[f], k, unaries);
+      return Status::OK();
+    }
+    HS_ASSIGN_OR_RETURN(*map, FromScores(store, configs[config - 1]->scores, *frames[f], k));
+    return Status::OK();
   };
 
   e.per_class_k = e.ks.empty() ? 15 : e.ks[0];
@@ -159,7 +191,8 @@ StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context) {
     if (std::abs(k - 15) < std::abs(e.per_class_k - 15)) e.per_class_k = k;
   e.ap_k = e.ks.empty() ? 0 : e.ks.back();
   e.per_class.assign(n_configs, {});
-  int frame_config = n_configs - 1;  // the fullest: "all" when present
+  // The fullest: "all" when present, else the last CRF configuration.
+  int frame_config = std::max(0, thresholded_baseline - 1);
   for (int c = 0; c < n_configs; ++c)
     if (e.configurations[c] == "all") frame_config = c;
   e.frame_configuration = e.configurations[frame_config];
@@ -169,34 +202,39 @@ StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context) {
     std::vector<int> true_labels;  // of every considered candidate, all frames
     for (size_t f = 0; f < frames.size(); ++f) {
       const int n = std::min(k, frames[f]->candidates_size());
-      std::vector<Cuboid> candidates;
-      for (int i = 0; i < n; ++i) {
-        candidates.push_back(CuboidFromProto(frames[f]->candidates(i).cuboid()));
+      for (int i = 0; i < n; ++i)
         true_labels.push_back(std::clamp(frames[f]->candidates(i).true_class(), 0, C));
-      }
-      for (const LabelledBox& t : truth[f])
-        covered += std::any_of(candidates.begin(), candidates.end(), [&](const Cuboid& c) {
-          return IoU3d(c, t.cuboid) >= match_iou;
-        });
+      int64_t frame_covered = 0, frame_objects = 0;
+      CoveredTruth(*frames[f], k, match_iou, C, &frame_covered, &frame_objects);
+      covered += frame_covered;
     }
     const double base_recall = e.objects > 0 ? double(covered) / e.objects : 0.0;
     e.base_recall.push_back(base_recall);
-    std::vector<PrecisionRecall> release_row, one_row, amodal_row;
+    std::vector<PrecisionRecall> release_row, one_row, amodal_row, release_map_row, one_map_row;
     for (int c = 0; c < n_configs; ++c) {
-      std::vector<int> predicted;
-      std::vector<std::vector<LabelledBox>> detections(frames.size()), hypotheses(frames.size());
+      const DetectionEvaluation::Decision& decision = e.decisions[c];
+      std::vector<int> predicted, predicted_map;
+      std::vector<std::vector<LabelledBox>> detections(frames.size()), hypotheses(frames.size()),
+          detections_map(frames.size());
       for (size_t f = 0; f < frames.size(); ++f) {
-        HS_ASSIGN_OR_RETURN(FrameLabelsAtK l, labels_of(c, f, k));
+        FrameLabelsAtK map;
+        HS_RETURN_IF_ERROR(labels_of(c, f, k, &map));
+        FrameLabelsAtK l =
+            decision.rule == "threshold" ? ByThreshold(map, decision.threshold) : map;
         const int n = std::min(k, frames[f]->candidates_size());
-        if (static_cast<int>(l.labels.size()) != n)
+        if (static_cast<int>(l.labels.size()) != n || static_cast<int>(map.labels.size()) != n)
           return Status::Corruption(fmt::format("{}: {} labels at K = {} for {} candidates",
-                                                frames[f]->frame_id(), l.labels.size(), k, n));
+                                                frames[f]->frame_id(), map.labels.size(), k, n));
         predicted.insert(predicted.end(), l.labels.begin(), l.labels.end());
+        predicted_map.insert(predicted_map.end(), map.labels.begin(), map.labels.end());
         detections[f] = std::move(l.detections);
         hypotheses[f] = std::move(l.hypotheses);
+        detections_map[f] = std::move(map.detections);
       }
       release_row.push_back(ReleaseCounts(true_labels, predicted, base_recall));
       one_row.push_back(OneToOne(detections, truth, 0.5));
+      release_map_row.push_back(ReleaseCounts(true_labels, predicted_map, base_recall));
+      one_map_row.push_back(OneToOne(detections_map, truth, 0.5));
       if (e.amodal) amodal_row.push_back(OneToOne(detections, amodal, 0.5));
       if (k == e.per_class_k) {
         for (int l = 1; l <= C; ++l)
@@ -225,6 +263,8 @@ StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context) {
     }
     e.release.push_back(std::move(release_row));
     e.one_to_one.push_back(std::move(one_row));
+    e.release_map.push_back(std::move(release_map_row));
+    e.one_to_one_map.push_back(std::move(one_map_row));
     if (e.amodal) e.amodal_one_to_one.push_back(std::move(amodal_row));
   }
   return e;
@@ -256,20 +296,41 @@ nlohmann::json CurvesOf(const AveragePrecision& ap, const std::vector<std::strin
 
 std::string DetectJson(const DetectionEvaluation& e) {
   nlohmann::json by_k = nlohmann::json::object(), one = nlohmann::json::object(),
-                 base = nlohmann::json::object();
+                 base = nlohmann::json::object(), by_k_map = nlohmann::json::object(),
+                 one_map = nlohmann::json::object();
   for (size_t k = 0; k < e.ks.size(); ++k) {
     nlohmann::json row = nlohmann::json::object(), row1 = nlohmann::json::object();
+    nlohmann::json row_map = nlohmann::json::object(), row1_map = nlohmann::json::object();
     for (size_t c = 0; c < e.configurations.size(); ++c) {
       row[e.configurations[c]] = Figures(e.release[k][c]);
       row1[e.configurations[c]] = Figures(e.one_to_one[k][c]);
+      row_map[e.configurations[c]] = Figures(e.release_map[k][c]);
+      row1_map[e.configurations[c]] = Figures(e.one_to_one_map[k][c]);
     }
     by_k[std::to_string(e.ks[k])] = row;
     one[std::to_string(e.ks[k])] = row1;
+    by_k_map[std::to_string(e.ks[k])] = row_map;
+    one_map[std::to_string(e.ks[k])] = row1_map;
     base[std::to_string(e.ks[k])] = e.base_recall[k];
   }
-  nlohmann::json j = {{"split", e.split}, {"frames", e.frames},     {"objects", e.objects},
-                      {"K", by_k},        {"one_to_one", one},      {"base_recall", base},
-                      {"configurations", e.configurations}};
+  nlohmann::json decisions = nlohmann::json::object();
+  for (size_t c = 0; c < e.configurations.size() && c < e.decisions.size(); ++c) {
+    decisions[e.configurations[c]] = {{"rule", e.decisions[c].rule}};
+    if (e.decisions[c].rule == "threshold")
+      decisions[e.configurations[c]]["threshold"] = e.decisions[c].threshold;
+  }
+  // "K" and "one_to_one" are by each configuration's decision rule ("decision": MAP labels, or
+  // the threshold on the max-marginal margin chosen on the validation frames); "map" holds the
+  // MAP labels' figures beside them.
+  nlohmann::json j = {{"split", e.split},
+                      {"frames", e.frames},
+                      {"objects", e.objects},
+                      {"K", by_k},
+                      {"one_to_one", one},
+                      {"base_recall", base},
+                      {"configurations", e.configurations},
+                      {"decision", decisions},
+                      {"map", {{"K", by_k_map}, {"one_to_one", one_map}}}};
   if (e.amodal) {
     nlohmann::json amodal = nlohmann::json::object();
     for (size_t k = 0; k < e.ks.size(); ++k) {
@@ -326,7 +387,8 @@ std::string ApJson(const DetectionEvaluation& e) {
                                    {"iou_0.5", CurvesOf(e.ap_50[c], e.classes)}};
   }
   // The top level: the fullest model ("all" when present, else the last configuration).
-  size_t main = e.configurations.empty() ? 0 : e.configurations.size() - 1;
+  // (the last before the thresholded baseline)
+  size_t main = e.configurations.size() >= 2 ? e.configurations.size() - 2 : 0;
   for (size_t c = 0; c < e.configurations.size(); ++c)
     if (e.configurations[c] == "all") main = c;
   nlohmann::json j = {{"split", e.split}, {"K", e.ap_k}, {"configurations", configs},

@@ -12,6 +12,9 @@
 //              by the combination), ranked across frames by score (the class's max-marginal
 //              minus the background's; the baseline: its softmax probability), whatever its MAP
 //              label (lib/eval/detection.h); and the mean over classes with test ground truth.
+// The labels (detect, per-class) follow each configuration's decision rule (CrfModel.decision:
+// MAP labels, or a threshold on the max-marginal margin chosen on the validation frames); the
+// MAP labels' figures are kept beside them.
 // On synthetic data (eval.synth_truth set), one-to-one detection figures and AP also against the
 // generator's true, whole (amodal) boxes of the same objects, beside the fitted truth the paper
 // uses (evaluate.h AmodalBoxes).
@@ -41,8 +44,20 @@ struct DetectionEvaluation {
   int frames = 0, objects = 0;
   std::vector<int> ks;
   std::vector<double> base_recall;              // per K
-  std::vector<std::string> configurations;      // "baseline", then the candidate configurations
+  // "baseline", the candidate configurations, then "baseline, threshold" (the baseline labelled
+  // by UnaryEvaluation::baseline_threshold, chosen on the training frames).
+  std::vector<std::string> configurations;
+  // How each configuration labels a candidate an object: "argmax" (the baseline), "map" (its
+  // MAP label) or "threshold" (its best class by max-marginal when the margin over background
+  // is >= threshold; CrfModel.decision, chosen on the validation frames).
+  struct Decision {
+    std::string rule;
+    double threshold = 0;
+  };
+  std::vector<Decision> decisions;              // [configuration]
+  // By each configuration's decision, and by its MAP labels.
   std::vector<std::vector<PrecisionRecall>> release, one_to_one;  // [K][configuration]
+  std::vector<std::vector<PrecisionRecall>> release_map, one_to_one_map;
   // Table 3.
   int per_class_k = 0;
   std::vector<std::string> classes;

@@ -30,8 +30,8 @@ namespace {
 const std::map<std::string, int>& CodeVersions() {
   static const std::map<std::string, int> versions = {
       {"layout", 2},  {"gt-fit", 1}, {"boundaries", 1}, {"proposals", 3},
-      {"recall", 1},  {"unaries", 1}, {"table1", 1},    {"detect", 1},
-      {"per-class", 1}, {"ap", 1},   {"learning", 1}};
+      {"recall", 1},  {"unaries", 2}, {"table1", 1},    {"detect", 2},
+      {"per-class", 2}, {"ap", 2},   {"learning", 2}};
   return versions;
 }
 
@@ -130,11 +130,19 @@ StatusOr<std::string> LearningJson(const StageContext& context) {
       curve.push_back({{"iteration", it.iteration()}, {"objective", it.objective()},
                        {"duality_gap", it.duality_gap()}, {"gradient_norm", it.gradient_norm()},
                        {"lbfgs_iterations", it.lbfgs_iterations()}});
-    for (const holiscene::CrfValidationCell& v : m.validation())
-      grid.push_back({{"c", v.c()}, {"epsilon", v.epsilon()},
-                      {"object_accuracy", v.object_accuracy()},
-                      {"scene_accuracy", v.scene_accuracy()}, {"loss", v.loss()},
-                      {"iterations", v.iterations()}});
+    const bool candidates = m.on() == "candidates";
+    for (const holiscene::CrfValidationCell& v : m.validation()) {
+      nlohmann::ordered_json cell = {{"c", v.c()}, {"epsilon", v.epsilon()},
+                                     {"object_accuracy", v.object_accuracy()},
+                                     {"scene_accuracy", v.scene_accuracy()}, {"loss", v.loss()},
+                                     {"iterations", v.iterations()}};
+      if (candidates) {
+        cell["map_f1"] = v.map_f1();
+        cell["threshold"] = v.threshold();
+        cell["threshold_f1"] = v.threshold_f1();
+      }
+      grid.push_back(cell);
+    }
     nlohmann::ordered_json weights = nlohmann::ordered_json::object();
     for (int i = 0; i < m.weights_size() && i < m.weight_names_size(); ++i)
       weights[m.weight_names(i)] = m.weights(i);
@@ -144,6 +152,11 @@ StatusOr<std::string> LearningJson(const StageContext& context) {
         {"train_frames", m.train_frames()}, {"validation_frames", m.validation_frames()},
         {"weights", weights},     {"validation", grid},
         {"curve", curve}};
+    if (candidates) {
+      configs[entry.configuration.name]["decision"] = m.decision();
+      if (m.decision() == "threshold")
+        configs[entry.configuration.name]["decision_threshold"] = m.decision_threshold();
+    }
   }
   nlohmann::ordered_json j = {{"configurations", configs}};
   return j.dump(2);

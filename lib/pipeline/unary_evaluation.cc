@@ -7,6 +7,8 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "lib/eval/detection.h"
+#include "lib/pipeline/crf_stage.h"
 #include "lib/pipeline/features_stage.h"
 #include "lib/pipeline/frame_data.h"
 #include "lib/pipeline/model_from.h"
@@ -45,6 +47,16 @@ int ScoreCombination::Predict(const float* seg, const float* geo) const {
     const double s = a * seg[l] + b * geo[l] + bias[l];
     if (s > best_score) best_score = s, best = static_cast<int>(l);
   }
+  return best;
+}
+
+int ScoreCombination::PredictWithProbability(const float* seg, const float* geo,
+                                             double* probability) const {
+  const int best = Predict(seg, geo);
+  const double top = a * seg[best] + b * geo[best] + bias[best];
+  double z = 0;
+  for (size_t l = 0; l < bias.size(); ++l) z += std::exp(a * seg[l] + b * geo[l] + bias[l] - top);
+  *probability = 1.0 / z;
   return best;
 }
 
@@ -100,6 +112,8 @@ StatusOr<UnaryEvaluation> EvaluateUnaries(const StageContext& context) {
   for (const holiscene::FrameUnaries& f : frames)
     if (f.split() == "train") HS_RETURN_IF_ERROR(GtRows(f, c, key.ItemKey(f.frame_id()), &train));
   e.combination_source = key.ToString();
+  const std::vector<holiscene::FrameUnaries>* train_frames = &frames;
+  std::vector<holiscene::FrameUnaries> lender_frames;
   const std::string& from = context.experiment->unary_models().model_from();
   if (train.empty() && !from.empty()) {
     HS_ASSIGN_OR_RETURN(std::unique_ptr<OtherExperiment> other,
@@ -112,6 +126,8 @@ StatusOr<UnaryEvaluation> EvaluateUnaries(const StageContext& context) {
     for (const holiscene::FrameUnaries& f : *other_frames)
       if (f.split() == "train") HS_RETURN_IF_ERROR(GtRows(f, c, other_key.ItemKey(f.frame_id()), &train));
     e.combination_source = other_key.ToString();
+    lender_frames = std::move(*other_frames);
+    train_frames = &lender_frames;
   }
   {
     std::vector<std::vector<float>> seg, geo;
@@ -122,6 +138,35 @@ StatusOr<UnaryEvaluation> EvaluateUnaries(const StageContext& context) {
     e.weight_geometry = m.b;
     e.bias = m.bias;
     e.combination_rows = static_cast<int>(labels.size());
+    {
+      // The baseline's threshold, on the same training frames' first train_k candidates.
+      const int k = context.experiment->crf().learning().train_k();
+      const double match_iou = context.experiment->features().match_iou();
+      std::vector<int> truth, hypotheses;
+      std::vector<double> probabilities;
+      int64_t covered = 0, objects = 0;
+      for (const holiscene::FrameUnaries& f : *train_frames) {
+        if (f.split() != "train") continue;
+        const int n = std::min(k, f.candidates_size());
+        for (int i = 0; i < n; ++i) {
+          const holiscene::CuboidUnaries& u = f.candidates(i);
+          if (u.segmentation_size() != c + 1 || u.geometry_size() != c) continue;
+          double p = 0;
+          hypotheses.push_back(
+              m.PredictWithProbability(u.segmentation().data() + 1, u.geometry().data(), &p) + 1);
+          probabilities.push_back(p);
+          truth.push_back(std::clamp(u.true_class(), 0, c));
+        }
+        int64_t frame_covered = 0, frame_objects = 0;
+        CoveredTruth(f, k, match_iou, c, &frame_covered, &frame_objects);
+        covered += frame_covered;
+        objects += frame_objects;
+      }
+      const ThresholdChoice t = BestReleaseThreshold(
+          truth, hypotheses, probabilities, objects > 0 ? double(covered) / objects : 0.0);
+      e.baseline_threshold = t.threshold;
+      e.baseline_threshold_f1 = t.figures.f1;
+    }
 
     auto square = [&](int n) { return std::vector<std::vector<int>>(n, std::vector<int>(n, 0)); };
     e.confusion_segmentation = e.confusion_geometry = e.confusion_seg_geo = square(c);
@@ -204,7 +249,11 @@ std::string ToJson(const UnaryEvaluation& e) {
         {"weight_geometry", e.weight_geometry},
         {"bias", e.bias},
         {"rows", e.combination_rows},
-        {"source", e.combination_source}}},
+        {"source", e.combination_source},
+        {"baseline_threshold", std::isfinite(e.baseline_threshold)
+                                   ? nlohmann::json(e.baseline_threshold)
+                                   : nlohmann::json(nullptr)},
+        {"baseline_threshold_train_f1", e.baseline_threshold_f1}}},
       {"per_class", per_class},
       {"classes", e.classes},
       {"scenes", e.scenes},

@@ -11,6 +11,7 @@
 // Thread-safety: reads the store in its own transactions.
 #pragma once
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -38,6 +39,12 @@ struct UnaryEvaluation {
   std::vector<double> bias;
   int combination_rows = 0;
   std::string combination_source;  // the features stage the rows came from
+  // The context-free detection baseline's threshold (hs-eval detect's "baseline, threshold"): a
+  // candidate is labelled the combination's argmax class when that class's softmax probability
+  // is >= baseline_threshold, else background; the threshold of the best release F1 over the
+  // first crf.learning.train_k candidates of the same training frames (+infinity: none).
+  double baseline_threshold = INFINITY;
+  double baseline_threshold_f1 = 0;
   // Scene.
   int scene_frames = 0;  // frames with a known scene type
   double scene_accuracy = 0;
@@ -58,6 +65,8 @@ struct ScoreCombination {
   double a = 1, b = 1;
   std::vector<double> bias;
   int Predict(const float* seg, const float* geo) const;
+  // The argmax class (0-based) and its softmax probability.
+  int PredictWithProbability(const float* seg, const float* geo, double* probability) const;
 };
 ScoreCombination FitScoreCombination(const std::vector<std::vector<float>>& seg,
                                      const std::vector<std::vector<float>>& geo,

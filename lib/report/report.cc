@@ -1020,9 +1020,29 @@ Section Table2Section(const std::vector<Experiment>& experiments) {
   s.title = "Table 2: detection";
   s.intro = "Precision, recall and F1 (%) of the CRF's labelled detections among the first K "
             "candidates of each test frame, for every candidates configuration and a context-free "
-            "baseline (every candidate labelled by the unaries' argmax).";
+            "baseline (every candidate labelled by the unaries' argmax). Each configuration labels "
+            "by its decision rule, chosen on the validation frames: its MAP labels, or a threshold "
+            "on the max-marginal margin of its best class over background.";
   const auto have = Having(experiments, "detect", &s);
   if (!have.empty()) {
+    // Each experiment's decision rules, in one line.
+    for (const Experiment* e : have) {
+      const Json* decisions = At(e->Get("detect"), "decision");
+      if (decisions == nullptr || !decisions->is_object()) continue;
+      std::string text;
+      for (const auto& [name, d] : decisions->items()) {
+        const std::string rule = d.value("rule", std::string());
+        if (rule.empty() || rule == "argmax") continue;
+        text += fmt::format("{}{}: {}", text.empty() ? "" : "; ", name,
+                            rule == "threshold"
+                                ? fmt::format("threshold {:.3g}", d.value("threshold", 0.0))
+                                : std::string("MAP labels"));
+      }
+      if (!text.empty())
+        s.blocks.push_back(Note{Note::Kind::kInfo,
+                                fmt::format("{}: decision rules (chosen on the validation frames) "
+                                            "— {}.", e->name, text)});
+    }
     s.blocks.push_back(DetectionTable(
         "table2-table", "Table 2. Precision, recall and F1 at K (%)",
         "By the authors' release: a candidate takes the label of a ground-truth cuboid it overlaps "
@@ -1033,6 +1053,19 @@ Section Table2Section(const std::vector<Experiment>& experiments) {
         "As the paper's text defines it: within a frame, detections in decreasing score each take "
         "the best unmatched ground-truth cuboid of their class with 3D IoU >= 0.5.",
         have, SortedKs(have, "one_to_one"), {"one_to_one"}, false));
+    std::vector<const Experiment*> with_map;
+    for (const Experiment* e : have)
+      if (At(e->Get("detect"), "map", "K") != nullptr) with_map.push_back(e);
+    if (!with_map.empty()) {
+      std::set<int> ks;
+      for (const Experiment* e : with_map)
+        for (const std::string& k : Keys(At(e->Get("detect"), "map", "K")))
+          ks.insert(std::atoi(k.c_str()));
+      s.blocks.push_back(DetectionTable(
+          "table2-map", "Table 2 by MAP labels, whatever the decision rule (%)",
+          "The release's computation, as above, of every configuration's MAP labels.", with_map,
+          {ks.begin(), ks.end()}, {"map", "K"}, true));
+    }
     std::vector<const Experiment*> amodal;
     for (const Experiment* e : have)
       if (At(e->Get("detect"), "amodal", "one_to_one") != nullptr) amodal.push_back(e);

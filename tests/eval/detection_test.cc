@@ -14,6 +14,36 @@ Cuboid Box(double x, double size = 1.0) {
   return c;
 }
 
+// The threshold of the best release F1 among the scores, checked against every threshold tried
+// by hand; the labels it implies give the same figures through ReleaseCounts.
+TEST(Detection, BestReleaseThresholdIsTheBestOfEveryThreshold) {
+  const std::vector<int> truth = {0, 2, 1, 0, 0, 3, 0, 1, 0, 0};
+  const std::vector<int> hypothesis = {1, 2, 1, 2, 1, 1, 3, 1, 2, 1};
+  const std::vector<double> score = {0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, -1.0};
+  const double base = 0.5;
+  const ThresholdChoice c = BestReleaseThreshold(truth, hypothesis, score, base);
+  double best_f1 = 0;
+  for (double t : score)
+    best_f1 =
+        std::max(best_f1, ReleaseCounts(truth, ApplyThreshold(hypothesis, score, t), base).f1);
+  EXPECT_DOUBLE_EQ(c.figures.f1, best_f1);
+  const PrecisionRecall again =
+      ReleaseCounts(truth, ApplyThreshold(hypothesis, score, c.threshold), base);
+  EXPECT_DOUBLE_EQ(again.f1, c.figures.f1);
+  EXPECT_EQ(again.tp, c.figures.tp);
+  EXPECT_EQ(again.fp, c.figures.fp);
+  // Here: down to 0.7, tp 2 and fp 1 (F1 0.364); down to 0.2, tp 3 and fp 4 (precision 3/7,
+  // recall 3/4 x 0.5: F1 0.400, the best).
+  EXPECT_DOUBLE_EQ(c.threshold, 0.2);
+  EXPECT_EQ(c.figures.tp, 3);
+  EXPECT_EQ(c.figures.fp, 4);
+  EXPECT_NEAR(c.figures.f1, 0.4, 1e-12);
+  // Nothing worth labelling: +infinity, everything background.
+  const ThresholdChoice none = BestReleaseThreshold({0, 0}, {1, 1}, {0.5, 0.1}, 1.0);
+  EXPECT_TRUE(std::isinf(none.threshold));
+  EXPECT_EQ(ApplyThreshold({1, 1}, {0.5, 0.1}, none.threshold), (std::vector<int>{0, 0}));
+}
+
 TEST(Detection, ReleaseCountsAsTheAuthorsCountThem) {
   // true:      1  1  2  0  0  3
   // predicted: 1  2  0  0  1  3

@@ -43,14 +43,7 @@ std::vector<std::string> Names() { return {"chair", "table", "bed"}; }
 // Position- and frame-dependent content with objects (labels 1..3) in every frame.
 NyuImage Frame(int f) {
   NyuImage img;
-  img.width = kWidth;
-  img.height = kHeight;
-  const size_t n = static_cast<size_t>(kWidth) * kHeight;
-  img.rgb.resize(n * 3);
-  img.depth.resize(n);
-  img.raw_depth.resize(n);
-  img.labels.resize(n);
-  img.instances.resize(n);
+  img.Resize(kWidth, kHeight);
   for (int y = 0; y < kHeight; ++y)
     for (int x = 0; x < kWidth; ++x) {
       const size_t i = static_cast<size_t>(y) * kWidth + x;

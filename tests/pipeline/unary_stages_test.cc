@@ -429,6 +429,22 @@ TEST_F(UnaryStagesTest, CrfStagesLearnScoreCacheAndReadBack) {
     ASSERT_TRUE((*store)->Get(entry.model.ItemKey("model"), &model).ok());
     EXPECT_EQ(model.weights_size(), static_cast<int>(entry.configuration.potentials.size()));
     EXPECT_EQ(model.validation_size(), 2);  // the grid's two cells
+    if (entry.configuration.on_candidates) {
+      // The decision rule is the one of the better release F1 on the chosen cell, and each
+      // cell's loss is 1 minus its better F1 plus the scene's error (this one has a scene).
+      EXPECT_TRUE(model.decision() == "map" || model.decision() == "threshold")
+          << model.decision();
+      for (const holiscene::CrfValidationCell& v : model.validation()) {
+        EXPECT_GE(v.threshold_f1(), 0.0);
+        EXPECT_LE(v.threshold_f1(), 1.0);
+        EXPECT_NEAR(v.loss(), 1 - std::max(v.map_f1(), v.threshold_f1()) + 1 - v.scene_accuracy(),
+                    1e-12);
+        if (v.c() == model.c() && v.epsilon() == model.epsilon())
+          EXPECT_EQ(model.decision(), v.threshold_f1() > v.map_f1() ? "threshold" : "map");
+      }
+    } else {
+      EXPECT_EQ(model.decision(), "");
+    }
     EXPECT_GT(model.curve_size(), 0);
     for (int i = 1; i < model.curve_size(); ++i)
       EXPECT_LE(model.curve(i).objective(), model.curve(i - 1).objective() + 1e-9);
@@ -463,8 +479,21 @@ TEST_F(UnaryStagesTest, CrfStagesLearnScoreCacheAndReadBack) {
   // Detection figures over the candidate configuration and the baseline, at K = 3 and 6.
   auto detections = EvaluateDetections(context);
   ASSERT_TRUE(detections.ok()) << detections.status().ToString();
-  ASSERT_EQ(detections->configurations.size(), 2u);
+  ASSERT_EQ(detections->configurations.size(), 3u);
   EXPECT_EQ(detections->configurations[0], "baseline");
+  EXPECT_EQ(detections->configurations[2], "baseline, threshold");
+  ASSERT_EQ(detections->decisions.size(), 3u);
+  EXPECT_EQ(detections->decisions[0].rule, "argmax");
+  EXPECT_EQ(detections->decisions[2].rule, "threshold");
+  // Labelled by MAP, a configuration's figures are its MAP labels' (and the baseline's are its
+  // argmax's); by threshold, the thresholded baseline labels no more than the baseline does.
+  for (size_t k = 0; k < detections->ks.size(); ++k) {
+    for (int c : {0, 1})
+      if (detections->decisions[c].rule != "threshold")
+        EXPECT_EQ(detections->release[k][c].f1, detections->release_map[k][c].f1);
+    EXPECT_LE(detections->release[k][2].tp + detections->release[k][2].fp,
+              detections->release[k][0].tp + detections->release[k][0].fp);
+  }
   ASSERT_EQ(detections->ks, (std::vector<int>{3, 6}));
   EXPECT_LE(detections->base_recall[0], detections->base_recall[1]);
   for (const auto& row : detections->release)
@@ -474,7 +503,7 @@ TEST_F(UnaryStagesTest, CrfStagesLearnScoreCacheAndReadBack) {
       EXPECT_GE(r.precision, 0.0);
       EXPECT_LE(r.precision, 1.0);
     }
-  ASSERT_EQ(detections->ap_25.size(), 2u);
+  ASSERT_EQ(detections->ap_25.size(), 3u);
   for (const auto* ap : {&detections->ap_25, &detections->ap_50})
     for (const AveragePrecision& a : *ap) {
       EXPECT_GE(a.mean, 0.0);
