@@ -18,13 +18,16 @@
 //                  ranking_threshold), so the weight trades f_i against it;
 //   background     object node (candidates only, added whenever an object potential is on):
 //                  1 for the background label, 0 otherwise: the false-positive bias (one weight,
-//                  shared by every potential type; the only bias of the model);
+//                  shared by every potential type);
 //   scene-object   star factor (s, y_i): scene_object(s, class), 0 for background;
 //   object-object  every pair: object_object(class_i, class_j), 0 when either is background;
 //   close-to       pairs where one lies within close_to_m of the other (directed, both ways
 //                  counted): close_to(class_i, class_j) when i lies within reach of j, plus
 //                  close_to(class_j, class_i) when j lies within reach of i;
-//   on-top-of      pairs where one is on top of the other: on_top_of(lower, upper).
+//   on-top-of      pairs where one is on top of the other: on_top_of(lower, upper);
+//   class-bias     object node: 1 for the label of class l, with a weight of its own per class
+//                  (C weights after the others'; off unless listed): the per-class prior that
+//                  the single weights of the unaries cannot express.
 // Background entries of every context table are 0: the context only speaks of objects. The
 // pair potentials (object-object, close-to, on-top-of) of a scene of K objects are divided by
 // K - 1, an average over the other objects rather than the paper's sum, so that an object's
@@ -78,8 +81,9 @@ enum class Potential {
   kObjectObject,
   kCloseTo,
   kOnTopOf,
+  kClassBias,
 };
-inline constexpr int kNumPotentials = 9;
+inline constexpr int kNumPotentials = 10;
 
 // "scene", "segmentation", ..., "background".
 const char* PotentialName(Potential p);
@@ -91,11 +95,19 @@ struct Configuration {
   bool on_candidates = false;           // "candidates"; else "truth"
   std::vector<Potential> potentials;    // weight order
   Eigen::VectorXd initial_weights;      // one per potential
+  // "class-bias" on: one more weight per object class, after the potentials' (not in
+  // `potentials`, whose weights are one each).
+  bool class_bias = false;
   bool Has(Potential p) const;
   int WeightOf(Potential p) const;      // index into the weights, -1 when off
   bool HasSceneVariable() const;        // scene or scene-object on
   bool HasObjectVariables() const;      // any object potential on
-  std::vector<std::string> WeightNames() const;
+  // The weights over `classes` object classes: the potentials', then the class biases.
+  int NumWeights(int classes) const;
+  int ClassBiasWeight(int cls) const;   // the weight of class cls (1..C), -1 when off
+  Eigen::VectorXd InitialWeights(int classes) const;  // the biases start at 0
+  // "segmentation", ..., then "class-bias:<name>" per class when on.
+  std::vector<std::string> WeightNames(const std::vector<std::string>& class_names = {}) const;
 };
 
 // Validates `config` (field names the path, e.g. "crf.configurations[3].potentials[1]"): a
@@ -105,7 +117,7 @@ StatusOr<Configuration> ParseConfiguration(const holiscene::CrfConfiguration& co
                                            double default_initial_weight, const std::string& field);
 
 // The built-in set: the paper's Table 1 rows (on ground truth, named exactly as the paper) and
-// Table 2 rows (on candidates).
+// Table 2 rows (on candidates, each with "class-bias" too).
 std::vector<holiscene::CrfConfiguration> BuiltInConfigurations();
 // The configurations of a CRF section: its own, or the built-in set when it names none; names
 // must be unique.

@@ -389,6 +389,12 @@ class CheckpointedLearning {
   int saved_ = 0;
 };
 
+StatusOr<holiscene::UnaryClasses> ReadClasses(ArtifactStore& store, const StageKey& features) {
+  holiscene::UnaryClasses classes;
+  HS_RETURN_IF_ERROR(store.Get(features.ItemKey("@classes"), &classes));
+  return classes;
+}
+
 bool InValidation(uint64_t seed, const std::string& frame, double fraction) {
   return FrameRng(seed, "crf-validation", frame).Uniform() < fraction;
 }
@@ -420,6 +426,7 @@ StatusOr<std::unique_ptr<holiscene::CrfModel>> LearnModel(
                                                                      : EpsilonValues(lc)[0]}
                    : EpsilonValues(lc);
   const crf::MapOptions map_options = MapOptionsOf(crf.inference());
+  const Eigen::VectorXd initial = config.InitialWeights(tables.classes());
 
   CheckpointedLearning learning(measure_like ? nullptr : context.store, entry.model, config.name,
                                 after_checkpoint);
@@ -450,7 +457,7 @@ StatusOr<std::unique_ptr<holiscene::CrfModel>> LearnModel(
         } else {
           HS_ASSIGN_OR_RETURN(crf::LearningState s,
                               learning.Learn(fit.scenes, OptionsOf(lc, c, epsilon, threads),
-                                             config.initial_weights));
+                                             initial));
           v = Validate(held, s.weights, config, map_options, threads);
           v.set_c(c);
           v.set_epsilon(epsilon);
@@ -476,10 +483,16 @@ StatusOr<std::unique_ptr<holiscene::CrfModel>> LearnModel(
   }
   HS_ASSIGN_OR_RETURN(crf::LearningState final_state,
                       learning.Learn(all.scenes, OptionsOf(lc, best_c, best_epsilon, threads),
-                                     config.initial_weights));
+                                     initial));
   model->set_configuration(config.name);
   model->set_on(config.on_candidates ? "candidates" : "truth");
-  for (const std::string& name : config.WeightNames()) model->add_weight_names(name);
+  std::vector<std::string> class_names;
+  if (config.class_bias) {
+    HS_ASSIGN_OR_RETURN(holiscene::UnaryClasses classes,
+                        ReadClasses(*context.store, features));
+    class_names.assign(classes.objects().begin(), classes.objects().end());
+  }
+  for (const std::string& name : config.WeightNames(class_names)) model->add_weight_names(name);
   for (double w : final_state.weights) model->add_weights(w);
   model->set_c(best_c);
   model->set_epsilon(best_epsilon);
@@ -498,11 +511,6 @@ StatusOr<std::unique_ptr<holiscene::CrfModel>> LearnModel(
   return model;
 }
 
-StatusOr<holiscene::UnaryClasses> ReadClasses(ArtifactStore& store, const StageKey& features) {
-  holiscene::UnaryClasses classes;
-  HS_RETURN_IF_ERROR(store.Get(features.ItemKey("@classes"), &classes));
-  return classes;
-}
 
 StatusOr<std::vector<const CrfStageKeys::Entry*>> Selected(const CrfStageKeys& keys,
                                                            const std::vector<std::string>& only) {
@@ -768,10 +776,10 @@ StatusOr<std::vector<StageRunSummary>> RunCrfScoresStages(const StageContext& co
     holiscene::CrfModel model;
     HS_RETURN_IF_ERROR(store.Get(e->model.ItemKey("model"), &model));
     const Configuration& config = e->configuration;
-    if (model.weights_size() != static_cast<int>(config.potentials.size()))
-      return Status::Corruption(fmt::format("{}: {} weights for {} potentials",
+    if (model.weights_size() != config.NumWeights(tables.classes()))
+      return Status::Corruption(fmt::format("{}: {} weights where the configuration has {}",
                                             e->model.ItemKey("model"), model.weights_size(),
-                                            config.potentials.size()));
+                                            config.NumWeights(tables.classes())));
     const Eigen::VectorXd w =
         Eigen::Map<const Eigen::VectorXd>(model.weights().data(), model.weights_size());
     const StageDefinition def{"crf-scores", kCrfScoresCodeVersion, &scores_config,

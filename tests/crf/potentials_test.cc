@@ -151,8 +151,10 @@ TEST(Configurations, BuiltInSetHasThePapersRows) {
   EXPECT_EQ((*all)[13].name, "all combined");
   EXPECT_EQ((*all)[13].potentials.size(), 7u);  // scene, seg, geo, so, oo, close, top
   EXPECT_FALSE((*all)[3].HasSceneVariable());   // seg. + geo.
-  // On candidates the background bias comes with the object potentials.
+  // On candidates the background bias comes with the object potentials, and every row has a
+  // bias per class; the truth rows (the paper's Table 1) have none.
   EXPECT_TRUE((*all)[14].Has(Potential::kBackground));
+  for (const Configuration& c : *all) EXPECT_EQ(c.class_bias, c.on_candidates) << c.name;
 }
 
 TEST(SceneGraphBuilder, RankingThresholdAndBackgroundEntries) {
@@ -186,6 +188,53 @@ TEST(SceneGraphBuilder, RankingThresholdAndBackgroundEntries) {
   EXPECT_DOUBLE_EQ(kind(top, 1 + 2 * L), tables->on_top_of(1 * N + 2));  // table 1 under lamp 2
   EXPECT_DOUBLE_EQ(kind(top, 2 + 1 * L), tables->on_top_of(2 * N + 1));  // labels swapped
   EXPECT_DOUBLE_EQ(kind(top, 0 + 2 * L), 0.0);                // background has no context
+}
+
+// "class-bias": one weight per class after the potentials', a 1 on its class's label of every
+// object node and nothing on background; on candidates it brings the background bias too.
+TEST(SceneGraphBuilder, ClassBiasIsOneWeightPerClassAfterThePotentials) {
+  holiscene::CrfContextConfig context;
+  auto tables = CountContextTables({{0, {Box(0, 0, 0.4, 1, 1, 1)}, {1}}}, 3, 1, context);
+  ASSERT_TRUE(tables.ok());
+  auto config =
+      ParseConfiguration(Config("candidates", {"segmentation", "class-bias"}), 1, "c");
+  ASSERT_TRUE(config.ok()) << config.status().message();
+  EXPECT_TRUE(config->class_bias);
+  EXPECT_TRUE(config->Has(Potential::kBackground));
+  EXPECT_FALSE(config->Has(Potential::kClassBias));  // not among the one-weight potentials
+  ASSERT_EQ(config->potentials.size(), 2u);          // segmentation, background
+  EXPECT_EQ(config->NumWeights(3), 5);
+  EXPECT_EQ(config->ClassBiasWeight(0), -1);
+  EXPECT_EQ(config->ClassBiasWeight(1), 2);
+  EXPECT_EQ(config->ClassBiasWeight(3), 4);
+  const Eigen::VectorXd w0 = config->InitialWeights(3);
+  EXPECT_EQ(w0.size(), 5);
+  EXPECT_DOUBLE_EQ(w0(0), 1.0);
+  EXPECT_DOUBLE_EQ(w0(4), 0.0);
+  EXPECT_EQ(config->WeightNames({"a", "b", "c"}),
+            (std::vector<std::string>{"segmentation", "background", "class-bias:a",
+                                      "class-bias:b", "class-bias:c"}));
+  SceneInput input;
+  input.scene_potential = {0.5};
+  input.objects = {{Box(0, 0, 0.4, 1, 1, 1), {0.1f, 0.2f, 0.3f, 0.4f}, {0, 0, 0}, 0.5f}};
+  auto g = BuildSceneGraph(*config, *tables, context, 0.5, input);
+  ASSERT_TRUE(g.ok()) << g.status().message();
+  EXPECT_EQ(g->weights, 5);
+  const Eigen::MatrixXd& f = g->objects[0];  // T x L, L = 4 (background, 3 classes)
+  for (int l = 0; l < 4; ++l)
+    for (int c = 1; c <= 3; ++c)
+      EXPECT_DOUBLE_EQ(f(config->ClassBiasWeight(c), l), l == c ? 1.0 : 0.0) << l << " " << c;
+  // Listed twice, or given an initial weight: the field is named.
+  auto twice = ParseConfiguration(Config("truth", {"geometry", "class-bias", "class-bias"}), 1,
+                                  "crf.configurations[2]");
+  ASSERT_FALSE(twice.ok());
+  EXPECT_NE(twice.status().message().find("crf.configurations[2].potentials[2]"),
+            std::string::npos) << twice.status().message();
+  holiscene::CrfConfiguration with_initial = Config("truth", {"geometry", "class-bias"});
+  auto* iw = with_initial.add_initial_weights();
+  iw->set_potential("class-bias");
+  iw->set_value(1);
+  EXPECT_FALSE(ParseConfiguration(with_initial, 1, "c").ok());
 }
 
 }  // namespace
