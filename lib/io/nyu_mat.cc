@@ -1326,6 +1326,53 @@ bool IsNumericClass(std::string_view name) {
   return false;
 }
 
+// Before HDF5 reads a whole small dataset (a char element, accelData, a cell's references): its
+// stored bytes must be what its shape and type need when it is unchunked, and inside the file
+// where it is contiguous (HDF5 1.10 read a damaged contiguous char element from a null buffer:
+// fuzz_nyu_mat73, SEGV in H5VM_memcpyvv under H5D__contig_read); a chunked one must not claim
+// more bytes than the file holds. `at` prefixes the message (an element's place, or "").
+Status CheckWholeRead(const H5Var& var, uint64_t elements, const Where& where,
+                      const std::string& at, const MatioCall& call) {
+  const hid_t id = var.object.get();
+  H5Id plist(H5Dget_create_plist(id), &H5Pclose);
+  H5Id type(H5Dget_type(id), &H5Tclose);
+  if (!plist.valid() || !type.valid())
+    return MatioFailure(StatusCode::kCorruption, where, at + "cannot read the layout", call);
+  hsize_t file_size = 0;
+  {
+    H5Id file(H5Iget_file_id(id), &H5Fclose);
+    if (!file.valid() || H5Fget_filesize(file.get(), &file_size) < 0)
+      return MatioFailure(StatusCode::kCorruption, where, at + "cannot get the file size", call);
+  }
+  const H5D_layout_t layout = H5Pget_layout(plist.get());
+  const hsize_t stored = H5Dget_storage_size(id);
+  const uint64_t size = H5Tget_size(type.get());
+  const uint64_t needed = size != 0 && elements > UINT64_MAX / size ? 0 : elements * size;
+  if (stored > file_size)
+    return Error(StatusCode::kCorruption, where,
+                 at + "claims " + std::to_string(stored) + " bytes of data in a file of " +
+                     std::to_string(file_size) + " (corrupt?)");
+  if (layout == H5D_COMPACT || layout == H5D_CONTIGUOUS) {
+    if (needed == 0 || stored != needed)
+      return Error(StatusCode::kCorruption, where,
+                   at + (layout == H5D_COMPACT ? "compact" : "contiguous") + " data of " +
+                       std::to_string(stored) + " bytes, its shape needs " +
+                       std::to_string(needed) + " (corrupt?)");
+    if (layout == H5D_CONTIGUOUS) {
+      const haddr_t offset = H5Dget_offset(id);
+      if (offset == HADDR_UNDEF || offset > file_size || stored > file_size - offset)
+        return Error(StatusCode::kCorruption, where,
+                     at + "data outside the file (at " +
+                         (offset == HADDR_UNDEF ? std::string("no address")
+                                                : "byte " + std::to_string(offset)) +
+                         ", " + std::to_string(stored) + " bytes; corrupt?)");
+    }
+  } else if (layout != H5D_CHUNKED) {
+    return Error(StatusCode::kCorruption, where, at + "data of no known layout");
+  }
+  return Status::OK();
+}
+
 StatusOr<std::vector<double>> ReadH5Doubles(const H5Var& var, const Where& where,
                                             const MatioCall& call) {
   if (!var.is_dataset || !IsNumericClass(var.class_name) ||
@@ -1336,6 +1383,7 @@ StatusOr<std::vector<double>> ReadH5Doubles(const H5Var& var, const Where& where
   if (!IsVector(var.dims)) return ShapeError(var.dims, "a 1xN or Nx1 vector", where);
   const size_t n = var.empty ? 0 : NumElements(var.dims);
   if (n > kMaxVectorElements) return TooLarge(n, kMaxVectorElements, "elements", where);
+  if (n > 0) HS_RETURN_IF_ERROR(CheckWholeRead(var, n, where, "", call));
   std::vector<double> out(n);
   if (!out.empty() &&
       H5Dread(var.object.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()) < 0) {
@@ -1362,6 +1410,7 @@ StatusOr<std::string> ReadH5CharElement(const H5Var& var, const Where& where, si
   if (var.type_class != H5T_INTEGER) {
     return Error(StatusCode::kInvalidArgument, where, at + "char stored as non-integers");
   }
+  HS_RETURN_IF_ERROR(CheckWholeRead(var, n, where, at, call));
   const hid_t id = var.object.get();
   herr_t rc = -1;
   std::string out;
@@ -1394,6 +1443,7 @@ StatusOr<std::vector<std::string>> ReadH5CellStrings(const H5Var& cell, const Wh
   if (n > 0 && cell.type_class != H5T_REFERENCE) {
     return Error(StatusCode::kInvalidArgument, where, "cell stored without object references");
   }
+  if (n > 0) HS_RETURN_IF_ERROR(CheckWholeRead(cell, n, where, "", call));
   std::vector<hobj_ref_t> refs(n);
   if (n > 0 &&
       H5Dread(cell.object.get(), H5T_STD_REF_OBJ, H5S_ALL, H5S_ALL, H5P_DEFAULT, refs.data()) < 0) {
@@ -1888,6 +1938,7 @@ StatusOr<NyuMatReader> NyuMatReader::Open(const std::string& path) {
         return ShapeError(accel.dims, ShapeString({n, 4}) + " (N of 'images' x 4)", where);
       }
       // MATLAB's N x 4 is HDF5's 4 x N: row k holds component k of every frame.
+      HS_RETURN_IF_ERROR(CheckWholeRead(accel, n * 4, where, "", call));
       std::vector<float> data(n * 4);
       if (H5Dread(accel.object.get(), H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT,
                   data.data()) < 0) {

@@ -1014,6 +1014,21 @@ Table DetectionTable(const std::string& id, const std::string& title, const std:
   return t;
 }
 
+// Of `have`, the experiments whose detect JSON holds a table by K at `outer`.`inner`, and the
+// union of their Ks, ascending.
+std::pair<std::vector<const Experiment*>, std::vector<int>> DetectHaving(
+    const std::vector<const Experiment*>& have, std::string_view outer, std::string_view inner) {
+  std::vector<const Experiment*> with;
+  std::set<int> ks;
+  for (const Experiment* e : have) {
+    const Json* table = At(e->Get("detect"), outer, inner);
+    if (table == nullptr) continue;
+    with.push_back(e);
+    for (const std::string& k : Keys(table)) ks.insert(std::atoi(k.c_str()));
+  }
+  return {with, {ks.begin(), ks.end()}};
+}
+
 Section Table2Section(const std::vector<Experiment>& experiments) {
   Section s;
   s.id = "table2";
@@ -1053,33 +1068,17 @@ Section Table2Section(const std::vector<Experiment>& experiments) {
         "As the paper's text defines it: within a frame, detections in decreasing score each take "
         "the best unmatched ground-truth cuboid of their class with 3D IoU >= 0.5.",
         have, SortedKs(have, "one_to_one"), {"one_to_one"}, false));
-    std::vector<const Experiment*> with_map;
-    for (const Experiment* e : have)
-      if (At(e->Get("detect"), "map", "K") != nullptr) with_map.push_back(e);
-    if (!with_map.empty()) {
-      std::set<int> ks;
-      for (const Experiment* e : with_map)
-        for (const std::string& k : Keys(At(e->Get("detect"), "map", "K")))
-          ks.insert(std::atoi(k.c_str()));
+    if (const auto [with_map, ks] = DetectHaving(have, "map", "K"); !with_map.empty())
       s.blocks.push_back(DetectionTable(
           "table2-map", "Table 2 by MAP labels, whatever the decision rule (%)",
           "The release's computation, as above, of every configuration's MAP labels.", with_map,
-          {ks.begin(), ks.end()}, {"map", "K"}, true));
-    }
-    std::vector<const Experiment*> amodal;
-    for (const Experiment* e : have)
-      if (At(e->Get("detect"), "amodal", "one_to_one") != nullptr) amodal.push_back(e);
-    if (!amodal.empty()) {
-      std::set<int> ks;
-      for (const Experiment* e : amodal)
-        for (const std::string& k : Keys(At(e->Get("detect"), "amodal", "one_to_one")))
-          ks.insert(std::atoi(k.c_str()));
+          ks, {"map", "K"}, true));
+    if (const auto [amodal, ks] = DetectHaving(have, "amodal", "one_to_one"); !amodal.empty())
       s.blocks.push_back(DetectionTable(
           "table2-amodal", "One-to-one against the whole (amodal) synthetic boxes (%)",
           "The same detections against the generator's true, whole boxes rather than the boxes "
           "fitted to the visible points.",
-          amodal, {ks.begin(), ks.end()}, {"amodal", "one_to_one"}, false));
-    }
+          amodal, ks, {"amodal", "one_to_one"}, false));
   }
   AddProvenance(have, {"detect"}, &s);
   return s;

@@ -63,6 +63,10 @@
 //   nyu_mat73/attr-message-too-short.mat  an attribute message too short for its own header: the
 //                                         reader's attribute lookup took a substring past its end
 //                                         (std::out_of_range, uncaught: the process aborted)
+//   nyu_mat73/char-element-compact-empty.mat  a names cell element (a char dataset) whose compact
+//                                         layout holds 0 bytes for its 4 chars: HDF5 copied them
+//                                         from a null buffer (ASan SEGV in H5VM_memcpyvv under
+//                                         H5Dread; CI's fuzz run, seed 1)
 // Thread-safety: single-threaded test bodies.
 #include <gtest/gtest.h>
 
@@ -309,6 +313,15 @@ TEST(FuzzRegressionTest, Mat73FrameArrayWithADamagedChunkIndex) {
     refused = true;
   }
   EXPECT_TRUE(refused);
+}
+
+TEST(FuzzRegressionTest, Mat73CharElementStoredInFewerBytesThanItsShape) {
+  const std::string path = Input("nyu_mat73/char-element-compact-empty.mat");
+  auto reader = NyuMatReader::Open(path);
+  ExpectCleanError(reader.status(), path, "compact data of 0 bytes, its shape needs 8");
+  EXPECT_TRUE(reader.status().IsCorruption()) << reader.status().ToString();
+  auto names = ReadCellStrings(path, "names");
+  ExpectCleanError(names.status(), path, "compact data of 0 bytes");
 }
 
 }  // namespace
