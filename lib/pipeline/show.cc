@@ -410,8 +410,15 @@ StatusOr<cv::Mat> RenderDetectionView(const StageContext& context, const std::st
     bool true_positive = false;
   };
   std::vector<Shown> shown;
-  for (const holiscene::Detection& d : at_k->detections()) {
+  // The configuration's decision rule (CrfModel.decision): its MAP detections, or every
+  // hypothesis whose max-marginal margin reaches the threshold (what hs-eval detect counts).
+  holiscene::CrfModel model;
+  HS_RETURN_IF_ERROR(store.Get(entry->model.ItemKey("model"), &model));
+  const bool by_threshold = model.decision() == "threshold";
+  const auto& drawn = by_threshold ? at_k->hypotheses() : at_k->detections();
+  for (const holiscene::Detection& d : drawn) {
     if (d.label() < 1) continue;  // background: not a detection
+    if (by_threshold && d.score() < model.decision_threshold()) continue;
     const Cuboid box = CuboidFromProto(d.cuboid());
     bool true_positive = false;
     for (const holiscene::GroundTruthObject* t : evaluated)

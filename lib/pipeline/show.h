@@ -29,7 +29,9 @@ StatusOr<cv::Mat> RenderCandidateView(const StageContext& context, const std::st
 // hs-show --detections CONFIG --k K (and hs-report's gallery): the frame's RGB (BGR, the
 // frame's size) with its ground-truth cuboids (those RenderFrameView draws, thin, in their class
 // colours) and the CRF's labeled detections of the "candidates" configuration `configuration`
-// at K = `k` (crf-scores: the LabelsAtK whose k is `k`). Each detection is a wireframe in its
+// at K = `k` (crf-scores: the LabelsAtK whose k is `k`), by the configuration's decision rule
+// (CrfModel.decision: its MAP detections, or its hypotheses whose max-marginal margin reaches the
+// model's threshold, as hs-eval detect counts them). Each detection is a wireframe in its
 // class colour with its class name on a tag: solid on a green tag when a true positive (3D IoU
 // >= features.match_iou, 0.5 by default, with an evaluated ground-truth cuboid of its class, as
 // hs-eval detect counts), dashed on a red tag when a false positive; a legend sits bottom left

@@ -717,19 +717,25 @@ TEST_F(UnaryStagesTest, DetectionViewDrawsTheCrfDetectionsAndNamesWhatIsThere) {
   for (holiscene::LabelsAtK& r : *labels.mutable_results())
     if (r.k() == 6) at6 = &r;
   ASSERT_NE(at6, nullptr);
-  at6->clear_detections();
-  holiscene::Detection* tp = at6->add_detections();
-  tp->set_label(object.class_id());
-  *tp->mutable_cuboid() = object.cuboid();
-  holiscene::Detection* fp = at6->add_detections();
-  *fp = *tp;
-  holiscene::Vec3* size = fp->mutable_cuboid()->mutable_size();
+  // The view draws the model's decision (its MAP detections, or the hypotheses at or above its
+  // threshold): the same three go into both lists, scored above any threshold.
+  holiscene::Detection tp;
+  tp.set_label(object.class_id());
+  tp.set_score(1e9);
+  *tp.mutable_cuboid() = object.cuboid();
+  holiscene::Detection fp = tp;
+  holiscene::Vec3* size = fp.mutable_cuboid()->mutable_size();
   size->set_x(size->x() / 3);
   size->set_y(size->y() / 3);
   size->set_z(size->z() / 3);
-  holiscene::Detection* background = at6->add_detections();
-  *background = *tp;
-  background->set_label(0);
+  holiscene::Detection background = tp;
+  background.set_label(0);
+  at6->clear_detections();
+  at6->clear_hypotheses();
+  for (const holiscene::Detection* d : {&tp, &fp, &background}) {
+    *at6->add_detections() = *d;
+    *at6->add_hypotheses() = *d;
+  }
   ASSERT_TRUE((*store)->Put(candidates.scores.ItemKey(id), labels).ok());
   auto view = RenderDetectionView(context, id, "candidates", 6);
   ASSERT_TRUE(view.ok()) << view.status().ToString();
@@ -748,8 +754,9 @@ TEST_F(UnaryStagesTest, DetectionViewDrawsTheCrfDetectionsAndNamesWhatIsThere) {
     }
   EXPECT_GT(green, 0) << id << ": no true-positive tag";
   EXPECT_GT(red, 0) << id << ": no false-positive tag";
-  // Without the detections, neither tag.
+  // Without the detections (and hypotheses), neither tag.
   at6->clear_detections();
+  at6->clear_hypotheses();
   ASSERT_TRUE((*store)->Put(candidates.scores.ItemKey(id), labels).ok());
   auto none = RenderDetectionView(context, id, "candidates", 6);
   ASSERT_TRUE(none.ok()) << none.status().ToString();
