@@ -279,9 +279,9 @@ int main(int argc, char** argv) {
         "B-tree nodes), {} ms; {} chunks a frame, {} looked up through HDF5's own index.\n\n"
         "| frames read | median ms/frame |\n| --- | ---: |\n"
         "| first {} | {} |\n| middle {} | {} |\n| last {} | {} |\n\n"
-        "Last / first: **{}** (goal ≤ 1.2: {}); at {} ms a frame the import reads {} frames a "
-        "second (goal ≥ 10 over the whole import: the import's own rate is in the stage table "
-        "above).\n\n",
+        "Last / first: **{}** (goal ≤ 1.2: {}); at {} ms a frame the reader alone gives {} "
+        "frames a second (the import's goal is ≥ 10 over the whole run, PNG encoding and the "
+        "store included: its own rate is the stage table's hs-import row).\n\n",
         r.value("frames", 0), r.value("width", 0), r.value("height", 0), r.value("frames", 0),
         F(r.value("file_mb", NAN), 0), F(r.value("write_s", NAN), 0),
         F(r.value("open_ms", NAN), 1), r.value("index_nodes", 0),
