@@ -7,7 +7,6 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "lib/geometry/iou3d.h"
 #include "lib/pipeline/class_map.h"
 #include "lib/pipeline/crf_stage.h"
 #include "lib/pipeline/gt_cuboids_stage.h"
@@ -175,15 +174,10 @@ StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context) {
         ++e.amodal_objects;
       }
   }
-  // A configuration's labels by its decision rule, and by MAP (the same for the baseline and
-  // for MAP decisions).
-  auto labels_of = [&](int config, size_t f, int k, FrameLabelsAtK* map) -> Status {
-    if (config == 0 || config == thresholded_baseline) {
-      *map = Baseline(*frames[f], k, unaries);
-      return Status::OK();
-    }
-    HS_ASSIGN_OR_RETURN(*map, FromScores(store, configs[config - 1]->scores, *frames[f], k));
-    return Status::OK();
+  // A configuration's MAP labels (the baselines': their argmax).
+  auto labels_of = [&](int config, size_t f, int k) -> StatusOr<FrameLabelsAtK> {
+    if (config == 0 || config == thresholded_baseline) return Baseline(*frames[f], k, unaries);
+    return FromScores(store, configs[config - 1]->scores, *frames[f], k);
   };
 
   e.per_class_k = e.ks.empty() ? 15 : e.ks[0];
@@ -217,8 +211,7 @@ StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context) {
       std::vector<std::vector<LabelledBox>> detections(frames.size()), hypotheses(frames.size()),
           detections_map(frames.size());
       for (size_t f = 0; f < frames.size(); ++f) {
-        FrameLabelsAtK map;
-        HS_RETURN_IF_ERROR(labels_of(c, f, k, &map));
+        HS_ASSIGN_OR_RETURN(FrameLabelsAtK map, labels_of(c, f, k));
         FrameLabelsAtK l =
             decision.rule == "threshold" ? ByThreshold(map, decision.threshold) : map;
         const int n = std::min(k, frames[f]->candidates_size());
