@@ -31,6 +31,41 @@ std::vector<int> ByScore(const std::vector<LabelledBox>& d) {
   return order;
 }
 
+// The release figures after lowering the threshold to each distinct score in turn (see
+// BestReleaseThreshold), with that score.
+struct SweepPoint {
+  double threshold;
+  PrecisionRecall figures;
+};
+std::vector<SweepPoint> SweepThresholds(const std::vector<int>& true_labels,
+                                        const std::vector<int>& hypothesis_labels,
+                                        const std::vector<double>& scores, double base_recall) {
+  const size_t n = std::min({true_labels.size(), hypothesis_labels.size(), scores.size()});
+  int64_t positives = 0;
+  for (size_t i = 0; i < n; ++i) positives += true_labels[i] != 0;
+  // Lowering the threshold past a candidate's score labels it: a true positive when its
+  // hypothesis is its class, a false positive when it is background, no change otherwise (a
+  // positive labelled the wrong class stays a false negative, as in ReleaseCounts).
+  std::vector<size_t> order(n);
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return scores[a] > scores[b]; });
+  std::vector<SweepPoint> points;
+  int64_t tp = 0, fp = 0;
+  for (size_t r = 0; r < n; ++r) {
+    const size_t i = order[r];
+    if (true_labels[i] == 0) {
+      ++fp;
+    } else if (hypothesis_labels[i] == true_labels[i]) {
+      ++tp;
+    }
+    // Candidates of equal score are labelled together.
+    if (r + 1 < n && scores[order[r + 1]] == scores[i]) continue;
+    points.push_back({scores[i], Finish(tp, fp, positives - tp, base_recall)});
+  }
+  return points;
+}
+
 }  // namespace
 
 double F1(double precision, double recall) {
@@ -56,32 +91,42 @@ ThresholdChoice BestReleaseThreshold(const std::vector<int>& true_labels,
   const size_t n = std::min({true_labels.size(), hypothesis_labels.size(), scores.size()});
   int64_t positives = 0;
   for (size_t i = 0; i < n; ++i) positives += true_labels[i] != 0;
-  // Lowering the threshold past a candidate's score labels it: a true positive when its
-  // hypothesis is its class, a false positive when it is background, no change otherwise (a
-  // positive labelled the wrong class stays a false negative, as in ReleaseCounts).
-  std::vector<size_t> order(n);
-  std::iota(order.begin(), order.end(), size_t{0});
-  std::stable_sort(order.begin(), order.end(),
-                   [&](size_t a, size_t b) { return scores[a] > scores[b]; });
   ThresholdChoice best;
   best.figures = Finish(0, 0, positives, base_recall);
-  int64_t tp = 0, fp = 0;
-  for (size_t r = 0; r < n; ++r) {
-    const size_t i = order[r];
-    if (true_labels[i] == 0) {
-      ++fp;
-    } else if (hypothesis_labels[i] == true_labels[i]) {
-      ++tp;
+  for (const SweepPoint& p : SweepThresholds(true_labels, hypothesis_labels, scores, base_recall))
+    if (p.figures.f1 > best.figures.f1) {
+      best.figures = p.figures;
+      best.threshold = p.threshold;
     }
-    // Candidates of equal score are labelled together.
-    if (r + 1 < n && scores[order[r + 1]] == scores[i]) continue;
-    const PrecisionRecall at = Finish(tp, fp, positives - tp, base_recall);
-    if (at.f1 > best.figures.f1) {
-      best.figures = at;
-      best.threshold = scores[i];
-    }
-  }
   return best;
+}
+
+ReleaseCurve ReleasePrecisionRecallCurve(const std::vector<int>& true_labels,
+                                         const std::vector<int>& hypothesis_labels,
+                                         const std::vector<double>& scores, double base_recall,
+                                         int max_points) {
+  const std::vector<SweepPoint> points =
+      SweepThresholds(true_labels, hypothesis_labels, scores, base_recall);
+  ReleaseCurve curve;
+  const size_t n = points.size(), keep = std::min<size_t>(n, std::max(max_points, 2));
+  for (size_t j = 0; j < keep; ++j) {
+    const SweepPoint& p = points[keep == 1 ? n - 1 : j * (n - 1) / (keep - 1)];
+    curve.threshold.push_back(p.threshold);
+    curve.precision.push_back(p.figures.precision);
+    curve.recall.push_back(p.figures.recall);
+    curve.f1.push_back(p.figures.f1);
+  }
+  return curve;
+}
+
+PrecisionRecall PoolCounts(const std::vector<PrecisionRecall>& counts, double base_recall) {
+  int64_t tp = 0, fp = 0, fn = 0;
+  for (const PrecisionRecall& c : counts) {
+    tp += c.tp;
+    fp += c.fp;
+    fn += c.fn;
+  }
+  return Finish(tp, fp, fn, base_recall);
 }
 
 std::vector<int> ApplyThreshold(const std::vector<int>& hypothesis_labels,

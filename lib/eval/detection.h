@@ -46,6 +46,12 @@ PrecisionRecall ReleaseCounts(const std::vector<int>& true_labels,
 PrecisionRecall ReleaseCountsOfClass(const std::vector<int>& true_labels,
                                      const std::vector<int>& predicted, int label);
 
+// Counts summed (per-class counts pooled: Table 3's "overall"), precision, recall and F1 from
+// the sums, recall times `base_recall`. Pooled per-class counts differ from ReleaseCounts' in one
+// way: a positive labelled another class is a false positive of that class as well as a false
+// negative of its own, so the pooled precision is at most the release's.
+PrecisionRecall PoolCounts(const std::vector<PrecisionRecall>& counts, double base_recall);
+
 // A decision by threshold: candidate i is labelled hypothesis_labels[i] (its best object class)
 // when scores[i] >= threshold, else background. BestReleaseThreshold picks, among the scores
 // themselves (and +infinity: label nothing), the threshold of the highest release F1 over the
@@ -60,6 +66,21 @@ ThresholdChoice BestReleaseThreshold(const std::vector<int>& true_labels,
                                      const std::vector<double>& scores, double base_recall);
 std::vector<int> ApplyThreshold(const std::vector<int>& hypothesis_labels,
                                 const std::vector<double>& scores, double threshold);
+
+// The release figures of every threshold BestReleaseThreshold tries (each distinct score, in
+// decreasing order: the candidates of that score and above labelled their hypothesis, the others
+// background; +infinity, labelling nothing, left out), thinned evenly to at most `max_points`
+// (the first and the last always kept). Point i is what
+// ReleaseCounts(true_labels, ApplyThreshold(hypothesis_labels, scores, threshold[i]),
+// base_recall) gives. Recall rises along it; precision need not fall.
+struct ReleaseCurve {
+  static constexpr int kPoints = 100;
+  std::vector<double> threshold, precision, recall, f1;
+};
+ReleaseCurve ReleasePrecisionRecallCurve(const std::vector<int>& true_labels,
+                                         const std::vector<int>& hypothesis_labels,
+                                         const std::vector<double>& scores, double base_recall,
+                                         int max_points = ReleaseCurve::kPoints);
 
 struct LabelledBox {
   int label = 0;       // class, >= 1

@@ -185,6 +185,7 @@ StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context) {
     if (std::abs(k - 15) < std::abs(e.per_class_k - 15)) e.per_class_k = k;
   e.ap_k = e.ks.empty() ? 0 : e.ks.back();
   e.per_class.assign(n_configs, {});
+  e.per_class_pooled.assign(n_configs, {});
   // The fullest: "all" when present, else the last CRF configuration.
   int frame_config = std::max(0, thresholded_baseline - 1);
   for (int c = 0; c < n_configs; ++c)
@@ -205,9 +206,11 @@ StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context) {
     const double base_recall = e.objects > 0 ? double(covered) / e.objects : 0.0;
     e.base_recall.push_back(base_recall);
     std::vector<PrecisionRecall> release_row, one_row, amodal_row, release_map_row, one_map_row;
+    std::vector<ReleaseCurve> curve_row;
     for (int c = 0; c < n_configs; ++c) {
       const DetectionEvaluation::Decision& decision = e.decisions[c];
-      std::vector<int> predicted, predicted_map;
+      std::vector<int> predicted, predicted_map, hypothesis_labels;
+      std::vector<double> hypothesis_scores;
       std::vector<std::vector<LabelledBox>> detections(frames.size()), hypotheses(frames.size()),
           detections_map(frames.size());
       for (size_t f = 0; f < frames.size(); ++f) {
@@ -218,6 +221,13 @@ StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context) {
         if (static_cast<int>(l.labels.size()) != n || static_cast<int>(map.labels.size()) != n)
           return Status::Corruption(fmt::format("{}: {} labels at K = {} for {} candidates",
                                                 frames[f]->frame_id(), map.labels.size(), k, n));
+        if (static_cast<int>(l.hypotheses.size()) != n)
+          return Status::Corruption(fmt::format("{}: {} hypotheses at K = {} for {} candidates",
+                                                frames[f]->frame_id(), l.hypotheses.size(), k, n));
+        for (const LabelledBox& h : l.hypotheses) {
+          hypothesis_labels.push_back(h.label);
+          hypothesis_scores.push_back(h.score);
+        }
         predicted.insert(predicted.end(), l.labels.begin(), l.labels.end());
         predicted_map.insert(predicted_map.end(), map.labels.begin(), map.labels.end());
         detections[f] = std::move(l.detections);
@@ -227,11 +237,18 @@ StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context) {
       release_row.push_back(ReleaseCounts(true_labels, predicted, base_recall));
       one_row.push_back(OneToOne(detections, truth, 0.5));
       release_map_row.push_back(ReleaseCounts(true_labels, predicted_map, base_recall));
+      if (c == thresholded_baseline && c > 0) {
+        curve_row.push_back(curve_row.front());  // the baseline's scores again
+      } else {
+        curve_row.push_back(ReleasePrecisionRecallCurve(true_labels, hypothesis_labels,
+                                                        hypothesis_scores, base_recall));
+      }
       one_map_row.push_back(OneToOne(detections_map, truth, 0.5));
       if (e.amodal) amodal_row.push_back(OneToOne(detections, amodal, 0.5));
       if (k == e.per_class_k) {
         for (int l = 1; l <= C; ++l)
           e.per_class[c].push_back(ReleaseCountsOfClass(true_labels, predicted, l));
+        e.per_class_pooled[c] = PoolCounts(e.per_class[c], base_recall);
         if (c == frame_config)
           for (size_t f = 0; f < frames.size(); ++f)
             e.frame_scores.push_back(
@@ -257,6 +274,7 @@ StatusOr<DetectionEvaluation> EvaluateDetections(const StageContext& context) {
     e.release.push_back(std::move(release_row));
     e.one_to_one.push_back(std::move(one_row));
     e.release_map.push_back(std::move(release_map_row));
+    e.release_curves.push_back(std::move(curve_row));
     e.one_to_one_map.push_back(std::move(one_map_row));
     if (e.amodal) e.amodal_one_to_one.push_back(std::move(amodal_row));
   }
@@ -334,6 +352,28 @@ std::string DetectJson(const DetectionEvaluation& e) {
     }
     j["amodal"] = {{"objects", e.amodal_objects}, {"one_to_one", amodal}};
   }
+  // Per K and configuration, the release's precision-recall curve of its best-class scores
+  // (thresholds decreasing) and its operating point: the figures of its decision rule, as "K"
+  // holds them.
+  nlohmann::json curves = nlohmann::json::object();
+  for (size_t k = 0; k < e.ks.size() && k < e.release_curves.size(); ++k) {
+    nlohmann::json row = nlohmann::json::object();
+    for (size_t c = 0; c < e.configurations.size() && c < e.release_curves[k].size(); ++c) {
+      const ReleaseCurve& curve = e.release_curves[k][c];
+      const PrecisionRecall& at = e.release[k][c];
+      nlohmann::json point = {{"rule", e.decisions[c].rule},
+                              {"precision", at.precision},
+                              {"recall", at.recall},
+                              {"f1", at.f1}};
+      if (e.decisions[c].rule == "threshold") point["threshold"] = e.decisions[c].threshold;
+      row[e.configurations[c]] = {{"threshold", curve.threshold},
+                                  {"precision", curve.precision},
+                                  {"recall", curve.recall},
+                                  {"operating_point", point}};
+    }
+    curves[std::to_string(e.ks[k])] = row;
+  }
+  j["pr_curve"] = curves;
   nlohmann::json frames = nlohmann::json::array();
   for (const DetectionEvaluation::FrameScore& f : e.frame_scores)
     frames.push_back({{"frame", f.frame}, {"f1", f.figures.f1}, {"tp", f.figures.tp},
@@ -358,7 +398,21 @@ std::string PerClassJson(const DetectionEvaluation& e) {
     classes.push_back({{"name", e.classes[l]}, {"count", e.class_count[l]}, {"f1", f1},
                        {"reweighted_f1", reweighted}});
   }
+  // Every class's counts pooled: F1 from the summed tp, fp and fn, recall times the base recall
+  // (not reweighted).
+  nlohmann::json overall_f1 = nlohmann::json::object(), overall_counts = nlohmann::json::object();
+  int total = 0;
+  for (int m : e.class_count) total += m;
+  double base_recall = 0;
+  for (size_t k = 0; k < e.ks.size() && k < e.base_recall.size(); ++k)
+    if (e.ks[k] == e.per_class_k) base_recall = e.base_recall[k];
+  for (size_t c = 0; c < e.configurations.size() && c < e.per_class_pooled.size(); ++c) {
+    overall_f1[e.configurations[c]] = e.per_class_pooled[c].f1;
+    overall_counts[e.configurations[c]] = Figures(e.per_class_pooled[c]);
+  }
   nlohmann::json j = {{"split", e.split}, {"K", e.per_class_k}, {"classes", classes},
+                      {"overall", {{"count", total}, {"f1", overall_f1},
+                                   {"figures", overall_counts}, {"base_recall", base_recall}}},
                       {"configurations", e.configurations}};
   return j.dump(2);
 }

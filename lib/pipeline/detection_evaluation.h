@@ -5,8 +5,20 @@
 //   detect     per K, precision, recall and F1 by the authors' release computation (candidate
 //              labels by 3D IoU >= features.match_iou; recall times the base recall at K), and
 //              by the paper's text (one-to-one, IoU >= 0.5) (Table 2);
+//              With them, per K and configuration, the release's precision-recall curve: the
+//              threshold on each candidate's best-class score (the CRF's max-marginal margin of
+//              its best class over background; the baseline's softmax probability) swept over
+//              the scores, recall times the base recall (lib/eval/detection.h
+//              ReleasePrecisionRecallCurve), beside each configuration's operating point (its
+//              decision rule's figures, which lie on the curve when the rule is a threshold);
 //   per-class  at K = 15 (or the nearest scored K), per class the test ground-truth count m, F1
-//              by the release's per-class counts, and F1 * m / m_max (Table 3);
+//              by the release's per-class counts, and F1 * m / m_max (Table 3); and "overall",
+//              Table 3's overall row: the F1 of every class's counts pooled (tp, fp and fn summed
+//              over the classes), recall times the base recall at that K as in Table 2. (The
+//              paper's overall row sits just under its Table 2 F1 at K = 15 in all five columns,
+//              35.04 against 35.56 for all, as pooled counts with the base recall do: they differ
+//              from Table 2's only in counting a positive labelled another class as that class's
+//              false positive. Without the base recall it would sit far above.)
 //   ap         average precision per class at 3D IoU 0.25 and 0.5 at the largest scored K: every
 //              candidate is a hypothesis of its best object class by max-marginal (the baseline:
 //              by the combination), ranked across frames by score (the class's max-marginal
@@ -58,11 +70,15 @@ struct DetectionEvaluation {
   // By each configuration's decision, and by its MAP labels.
   std::vector<std::vector<PrecisionRecall>> release, one_to_one;  // [K][configuration]
   std::vector<std::vector<PrecisionRecall>> release_map, one_to_one_map;
+  // The release's precision-recall curve of every configuration's best-class scores; the two
+  // baselines share theirs.
+  std::vector<std::vector<ReleaseCurve>> release_curves;  // [K][configuration]
   // Table 3.
   int per_class_k = 0;
   std::vector<std::string> classes;
   std::vector<int> class_count;                  // test ground truth per class
   std::vector<std::vector<PrecisionRecall>> per_class;  // [configuration][class]
+  std::vector<PrecisionRecall> per_class_pooled;        // [configuration]: classes pooled
   // AP.
   int ap_k = 0;
   std::vector<AveragePrecision> ap_25, ap_50;    // [configuration]

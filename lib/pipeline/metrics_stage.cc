@@ -30,8 +30,8 @@ namespace {
 const std::map<std::string, int>& CodeVersions() {
   static const std::map<std::string, int> versions = {
       {"layout", 2},  {"gt-fit", 1}, {"boundaries", 1}, {"proposals", 3},
-      {"recall", 1},  {"unaries", 2}, {"table1", 1},    {"detect", 2},
-      {"per-class", 2}, {"ap", 2},   {"learning", 2}};
+      {"recall", 1},  {"unaries", 2}, {"table1", 1},    {"detect", 3},
+      {"per-class", 4}, {"ap", 2},   {"learning", 2}};
   return versions;
 }
 

@@ -179,9 +179,15 @@ Cell NumberCell(std::optional<double> v, int decimals, double scale = 1) {
 }
 // A fraction shown in percent with one decimal.
 Cell Percent(std::optional<double> v) { return NumberCell(v, 1, 100); }
-// A published figure; "-" (still in the paper's column) when the paper gives none.
-Cell PaperPercent(std::optional<double> v) {
-  Cell c = Percent(v);
+// A published figure; "-" (still in the paper's column) when the paper gives none. `decimals`:
+// as many as the paper prints.
+Cell PaperPercent(std::optional<double> v, int decimals = 1) {
+  Cell c = NumberCell(v, decimals, 100);
+  c.kind = Cell::Kind::kPaper;
+  return c;
+}
+Cell PaperCount(std::optional<double> v) {
+  Cell c = NumberCell(v, 0);
   c.kind = Cell::Kind::kPaper;
   return c;
 }
@@ -965,7 +971,12 @@ std::vector<int> SortedKs(const std::vector<const Experiment*>& have, const char
   return {ks.begin(), ks.end()};
 }
 
-// Table 2's layout: a row group per K, a row per configuration, P R F1 per experiment.
+// The label of Table 2's DPM row: the paper's, not ours.
+constexpr char kPaperDpmRow[] = "DPM (paper's context-free reference)";
+
+// Table 2's layout: a row group per K, a row per configuration, P R F1 per experiment; with
+// `paper`, the paper's figures beside ours, its DPM row in each K it gives and its MILP row last
+// (paper cells only).
 Table DetectionTable(const std::string& id, const std::string& title, const std::string& caption,
                      const std::vector<const Experiment*>& have, const std::vector<int>& ks,
                      std::initializer_list<const char*> path, bool paper) {
@@ -980,6 +991,16 @@ Table DetectionTable(const std::string& id, const std::string& title, const std:
     for (const char* p : path) j = At(j, p);
     return At(j, std::to_string(k));
   };
+  // A row of the paper's figures alone.
+  auto paper_row = [&](const std::string& label, const PaperDetection& p) {
+    Row r;
+    r.cells.push_back(TextCell(label));
+    for (size_t i = 0; i < 3 * have.size(); ++i) r.cells.push_back(MissingCell());
+    r.cells.push_back(PaperPercent(p.precision, 2));
+    r.cells.push_back(PaperPercent(p.recall, 2));
+    r.cells.push_back(PaperPercent(p.f1, 2));
+    return r;
+  };
   for (int k : ks) {
     std::string group = "K = " + std::to_string(k);
     std::string base;
@@ -990,6 +1011,8 @@ Table DetectionTable(const std::string& id, const std::string& title, const std:
     if (!base.empty()) group += " (base recall " + base + ")";
     t.rows.push_back(Row{{}, group});
     const size_t begin = t.rows.size();
+    if (paper && PaperTable2(kPaperDpm, k).f1)
+      t.rows.push_back(paper_row(kPaperDpmRow, PaperTable2(kPaperDpm, k)));
     for (const std::string& c : configurations) {
       Row r;
       r.cells.push_back(TextCell(c));
@@ -1001,15 +1024,27 @@ Table DetectionTable(const std::string& id, const std::string& title, const std:
       }
       if (paper) {
         const PaperDetection p = PaperTable2(c, k);
-        r.cells.push_back(PaperPercent(p.precision));
-        r.cells.push_back(PaperPercent(p.recall));
-        r.cells.push_back(PaperPercent(p.f1));
+        r.cells.push_back(PaperPercent(p.precision, 2));
+        r.cells.push_back(PaperPercent(p.recall, 2));
+        r.cells.push_back(PaperPercent(p.f1, 2));
       }
       if (any) t.rows.push_back(std::move(r));
     }
     for (size_t i = 0; i < have.size(); ++i) MarkMax(&t, 3 + 3 * i, begin, t.rows.size());
   }
-  if (paper && !PaperTable2Known()) t.notes.push_back(std::string(kPaperUnreadNote));
+  if (paper) {
+    t.rows.push_back(Row{{}, "MILP (the paper's row without K; not run here)"});
+    for (std::string_view c : PaperConfigurations())
+      t.rows.push_back(paper_row(std::string(c), PaperTable2Milp(c)));
+    t.notes.push_back(
+        "paper (NYUv2): the paper's Table 2 on the NYUv2 test split (654 frames), as it prints it "
+        "(it gives recall / precision / F1; here in the order P, R, F1). Its K = 8, 15, 30 and 50 "
+        "sit beside ours; a K it does not report shows \"-\".");
+    t.notes.push_back(std::string(kPaperDpmRow) +
+                      ": the paper's figures alone (DPM run per class, its detections sorted by "
+                      "score across classes and the top K kept); not a row of ours. Our "
+                      "context-free rows are \"baseline\" and \"baseline, threshold\".");
+  }
   t.notes.push_back("The best F1 of each K and experiment in bold.");
   return t;
 }
@@ -1027,6 +1062,84 @@ std::pair<std::vector<const Experiment*>, std::vector<int>> DetectHaving(
     for (const std::string& k : Keys(table)) ks.insert(std::atoi(k.c_str()));
   }
   return {with, {ks.begin(), ks.end()}};
+}
+
+// Per experiment, a precision-recall plot per K of the release's curves (detect's "pr_curve"):
+// "all" and the baseline solid, the other configurations dashed, each configuration's operating
+// point a circle of its colour, the paper's "all" at that K a green circle.
+void AddPrCurvesByK(const std::vector<const Experiment*>& have, Section* s) {
+  for (const Experiment* e : have) {
+    const Json* curves = At(e->Get("detect"), "pr_curve");
+    if (curves == nullptr || !curves->is_object()) {
+      s->blocks.push_back(Note{Note::Kind::kInfo,
+                               e->name + ": the stored detect figures hold no precision-recall "
+                                         "curves; run hs-eval detect again to store them.", ""});
+      continue;
+    }
+    std::vector<int> ks;
+    for (const std::string& k : Keys(curves)) ks.push_back(std::atoi(k.c_str()));
+    std::sort(ks.begin(), ks.end());
+    const std::vector<std::string> configurations = ConfigurationOrder(*e);
+    // Blue and orange for "all" and the baseline (as the AP curves), green for the paper; the
+    // rest of the palette for the others.
+    static constexpr const char* kOthers[] = {"#9467bd", "#8c564b", "#e377c2", "#17becf",
+                                              "#7f7f7f", "#bcbd22", "#d62728"};
+    std::map<std::string, std::string> colour;
+    size_t next = 0;
+    for (const std::string& c : configurations)
+      colour[c] = c == "all" ? "#1f77b4"
+                  : c.rfind("baseline", 0) == 0 ? "#ff7f0e"
+                                                : kOthers[next++ % 7];
+    FigureGrid grid;
+    grid.id = FigureId("table2-pr", e->index);
+    grid.title = e->name + ": precision-recall at each K (the release's computation)";
+    grid.caption =
+        "Each configuration's candidates labelled their best class when its score (the CRF's "
+        "max-marginal margin over background; the baseline's softmax probability) reaches a "
+        "threshold swept over the scores; recall multiplied by the base recall at K, as in Table "
+        "2. Solid: \"all\" (blue) and the baseline (orange); dashed: the other configurations. "
+        "Circles: each configuration's operating point, its decision rule's figures in Table 2 "
+        "(the baseline's argmax labels every candidate: the end of its curve; \"baseline, "
+        "threshold\" lies on the same curve). Green: the paper's \"all\" at that K (NYUv2).";
+    grid.columns = 2;
+    std::vector<Block> warnings;
+    for (int k : ks) {
+      const Json* at_k = At(curves, std::to_string(k));
+      LinePlot plot;
+      plot.title = "K = " + std::to_string(k);
+      plot.x_label = "recall";
+      plot.y_label = "precision";
+      plot.x_min = 0;
+      plot.y_min = 0;
+      plot.legend = LegendPlace::kTopRight;
+      plot.id = FigureId("table2-pr", e->index, std::to_string(k));
+      std::vector<LinePlot::Series> points;
+      for (const std::string& c : configurations) {
+        const Json* curve = At(at_k, c);
+        if (curve == nullptr) continue;
+        const bool main = c == "all" || c == "baseline";
+        const std::vector<double> r = Numbers(At(curve, "recall")),
+                                  p = Numbers(At(curve, "precision"));
+        if (c != "baseline, threshold" && !r.empty() && r.size() == p.size())
+          plot.series.push_back({c, r, p, colour[c], !main, false, false});
+        const auto pr = Number(At(curve, "operating_point", "precision")),
+                   rr = Number(At(curve, "operating_point", "recall"));
+        if (pr && rr) points.push_back({"", {*rr}, {*pr}, colour[c], false, true, true});
+      }
+      for (LinePlot::Series& p : points) plot.series.push_back(std::move(p));
+      const PaperDetection paper = PaperTable2("all", k);
+      if (paper.precision && paper.recall)
+        plot.series.push_back({"paper all (NYUv2)", {*paper.recall}, {*paper.precision},
+                               "#2ca02c", false, true, true});
+      if (plot.series.empty()) continue;
+      Figure f;
+      f.id = plot.id;
+      f.title = e->name + ": precision-recall at K = " + std::to_string(k);
+      AddSvgToGrid(RenderSvg(plot, 460, 340), f, &grid, &warnings);
+    }
+    if (!grid.figures.empty()) s->blocks.push_back(std::move(grid));
+    for (Block& w : warnings) s->blocks.push_back(std::move(w));
+  }
 }
 
 Section Table2Section(const std::vector<Experiment>& experiments) {
@@ -1063,6 +1176,7 @@ Section Table2Section(const std::vector<Experiment>& experiments) {
         "By the authors' release: a candidate takes the label of a ground-truth cuboid it overlaps "
         "with 3D IoU >= 0.5 (else background); recall is multiplied by the base recall at K.",
         have, SortedKs(have, "K"), {"K"}, true));
+    AddPrCurvesByK(have, &s);
     s.blocks.push_back(DetectionTable(
         "table2-one-to-one", "Table 2 by one-to-one matching (%)",
         "As the paper's text defines it: within a frame, detections in decreasing score each take "
@@ -1090,7 +1204,7 @@ Section Table3Section(const std::vector<Experiment>& experiments) {
   s.title = "Table 3: per-class F1";
   s.intro = "Per class, F1 (%) of the labelled detections at the per-class K by the release's "
             "per-class counts, and F1 reweighted by the class's frequency (F1 * m / m_max, m the "
-            "class's test ground-truth cuboids).";
+            "class's test ground-truth cuboids); the last row pools every class's counts.";
   const auto have = Having(experiments, "per-class", &s);
   if (!have.empty()) {
     std::vector<std::vector<std::string>> subs;
@@ -1110,20 +1224,22 @@ Section Table3Section(const std::vector<Experiment>& experiments) {
         if (String(At(&c, "name")) == name) return &c;
       return nullptr;
     };
+    // The paper's column group (reweighted F1 only: the paper prints no plain per-class F1).
+    std::vector<std::string> paper_columns = {"m"};
+    for (std::string_view c : PaperConfigurations()) paper_columns.emplace_back(c);
+    std::optional<double> our_k;
+    for (const Experiment* e : have)
+      if (auto k = Number(At(e->Get("per-class"), "K"))) our_k = k;
     for (const char* measure : {"f1", "reweighted_f1"}) {
       const bool reweighted = std::string(measure) == "reweighted_f1";
-      std::string k_text;
-      for (const Experiment* e : have)
-        if (auto k = Number(At(e->Get("per-class"), "K")))
-          k_text = fmt::format("K = {}", *k);
+      const std::string k_text = our_k ? fmt::format("K = {}. ", *our_k) : "";
       Table t = GroupedTable(
           reweighted ? "table3-reweighted" : "table3-table",
           reweighted ? "Table 3. Reweighted F1 per class (%)" : "Table 3. F1 per class (%)",
-          (k_text.empty() ? "" : k_text + ". ") +
-              std::string(reweighted ? "F1 * m / m_max." : "m: test ground-truth cuboids of the class."),
-          have, ColumnLayout{{"class"}, subs, {reweighted ? "reweighted F1" : "F1"}});
-      std::vector<double> sums;
-      std::vector<int> counted(have.size(), 0);
+          k_text + std::string(reweighted ? "F1 * m / m_max."
+                                          : "m: test ground-truth cuboids of the class."),
+          have,
+          ColumnLayout{{"class"}, subs, reweighted ? paper_columns : std::vector<std::string>{}});
       for (const std::string& c : classes) {
         Row r;
         r.cells.push_back(TextCell(c));
@@ -1133,8 +1249,12 @@ Section Table3Section(const std::vector<Experiment>& experiments) {
           for (const std::string& config : configs_of[i])
             r.cells.push_back(Percent(Number(At(cj, measure, config))));
         }
-        const PaperClassF1 p = PaperTable3(c);
-        r.cells.push_back(PaperPercent(reweighted ? p.reweighted_f1 : p.f1));
+        if (reweighted) {
+          const std::optional<int> m = PaperTable3(c, "all").count;
+          r.cells.push_back(PaperCount(m ? std::optional<double>(*m) : std::nullopt));
+          for (std::string_view config : PaperConfigurations())
+            r.cells.push_back(PaperPercent(PaperTable3(c, config).reweighted_f1));
+        }
         t.rows.push_back(std::move(r));
       }
       // The mean over the classes with test ground truth.
@@ -1154,10 +1274,46 @@ Section Table3Section(const std::vector<Experiment>& experiments) {
           mean.cells.push_back(n > 0 ? Percent(sum / n) : MissingCell());
         }
       }
-      mean.cells.push_back(MissingCell());
+      if (reweighted)
+        for (size_t i = 0; i < paper_columns.size(); ++i)
+          mean.cells.push_back(PaperPercent(std::nullopt));
       for (Cell& c : mean.cells) c.strong = c.kind == Cell::Kind::kNumber;
       t.rows.push_back(std::move(mean));
-      if (!PaperTable3Known()) t.notes.push_back(std::string(kPaperUnreadNote));
+      // Every class pooled: the F1 of the summed counts (the same in both tables: not reweighted).
+      Row overall;
+      overall.cells.push_back(TextCell("overall (every class pooled)"));
+      bool any_overall = false;
+      for (size_t i = 0; i < have.size(); ++i) {
+        const Json* o = At(have[i]->Get("per-class"), "overall");
+        any_overall = any_overall || o != nullptr;
+        overall.cells.push_back(CountCell(Number(At(o, "count"))));
+        for (const std::string& config : configs_of[i]) {
+          overall.cells.push_back(Percent(Number(At(o, "f1", config))));
+          overall.cells.back().strong = overall.cells.back().kind == Cell::Kind::kNumber;
+        }
+      }
+      if (reweighted) {
+        overall.cells.push_back(PaperCount(kPaperTable3OverallCount));
+        for (std::string_view config : PaperConfigurations())
+          overall.cells.push_back(PaperPercent(PaperTable3Overall(config), 2));
+      }
+      t.rows.push_back(std::move(overall));
+      t.notes.push_back(
+          "overall: the F1 of every class's counts pooled (tp, fp and fn summed over the classes, "
+          "recall times the base recall as in Table 2), neither the sum nor the mean of the "
+          "column; not reweighted." +
+          std::string(any_overall ? ""
+                                  : " Not in the stored figures: run hs-eval per-class again."));
+      if (reweighted) {
+        t.notes.push_back(fmt::format(
+            "paper (NYUv2): the paper's Table 3 (CPMC-nms candidates at K = {}, NYUv2 test split), "
+            "as it prints it; m its test samples per class.{}",
+            kPaperTable3K,
+            our_k && *our_k != kPaperTable3K ? fmt::format(" Ours are at K = {}.", *our_k) : ""));
+      } else {
+        t.notes.push_back("The paper prints no plain per-class F1; its reweighted figures stand "
+                          "beside ours in the next table.");
+      }
       s.blocks.push_back(std::move(t));
     }
     for (size_t i = 0; i < have.size(); ++i) {

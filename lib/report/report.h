@@ -7,10 +7,12 @@
 // in order: the experiments and their provenance; layout, gt-fit, boundaries and proposals as
 // plain tables; Fig. 4 (base recall against K); the unaries' accuracies and confusion matrices;
 // Table 1 and its confusion matrices; the CRF learning curves; Table 2 (precision, recall, F1 at
-// each K); Table 3 (per-class F1 and reweighted F1, with bars); average precision at 3D IoU 0.25
-// and 0.5 with per-class precision-recall curves; a gallery of the best and worst test frames by
-// F1. Several experiments are laid side by side: one column group per experiment in every
-// table. Published figures of the paper sit in a column group labelled "paper (NYUv2)".
+// each K, with the release's precision-recall curves per K and each configuration's operating
+// point); Table 3 (per-class F1 and reweighted F1, the pooled overall F1, with bars); average
+// precision at 3D IoU 0.25 and 0.5 with per-class precision-recall curves; a gallery of the best
+// and worst test frames by F1. Several experiments are laid side by side: one column group per
+// experiment in every table. Published figures of the paper sit in a column group labelled
+// "paper (NYUv2)".
 // Thread-safety: BuildReport reads the stores in its own transactions; WriteReport writes files.
 #pragma once
 

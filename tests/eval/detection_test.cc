@@ -1,6 +1,8 @@
 #include "lib/eval/detection.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include <gtest/gtest.h>
 
@@ -44,6 +46,71 @@ TEST(Detection, BestReleaseThresholdIsTheBestOfEveryThreshold) {
   EXPECT_EQ(ApplyThreshold({1, 1}, {0.5, 0.1}, none.threshold), (std::vector<int>{0, 0}));
 }
 
+// The precision-recall curve: every point is what ReleaseCounts gives for the labels its
+// threshold implies (1e-12); at BestReleaseThreshold's threshold it holds the chosen figures;
+// thinned, it keeps the first and the last points and at most the points asked for.
+TEST(Detection, ReleaseCurvePointsAreTheReleaseCountsOfTheirThresholds) {
+  // 600 candidates of 4 classes + background, scores on a coarse grid (so that many tie).
+  std::vector<int> truth, hypothesis;
+  std::vector<double> score;
+  uint32_t state = 12345;
+  auto next = [&]() { return state = state * 1664525u + 1013904223u; };
+  for (int i = 0; i < 600; ++i) {
+    const int t = (next() >> 8) % 10 < 6 ? 0 : 1 + (next() >> 8) % 4;
+    // Right class more often when the candidate is an object; scores higher for objects.
+    const int h = t != 0 && (next() >> 8) % 3 != 0 ? t : 1 + (next() >> 8) % 4;
+    truth.push_back(t);
+    hypothesis.push_back(h);
+    score.push_back(std::round(((next() >> 8) % 1000 / 1000.0 + (t != 0 ? 0.4 : 0.0)) * 50) / 50);
+  }
+  const double base = 0.6;
+  const ReleaseCurve full = ReleasePrecisionRecallCurve(truth, hypothesis, score, base, 100000);
+  ASSERT_GT(full.threshold.size(), 30u);
+  ASSERT_LT(full.threshold.size(), 100u) << "the scores tie: one point per distinct score";
+  for (size_t i = 0; i < full.threshold.size(); ++i) {
+    const PrecisionRecall r =
+        ReleaseCounts(truth, ApplyThreshold(hypothesis, score, full.threshold[i]), base);
+    EXPECT_NEAR(full.precision[i], r.precision, 1e-12) << i;
+    EXPECT_NEAR(full.recall[i], r.recall, 1e-12) << i;
+    EXPECT_NEAR(full.f1[i], r.f1, 1e-12) << i;
+    if (i > 0) {
+      EXPECT_LT(full.threshold[i], full.threshold[i - 1]);
+      EXPECT_GE(full.recall[i], full.recall[i - 1]);
+    }
+  }
+  // Everything labelled at the last point.
+  const PrecisionRecall all = ReleaseCounts(truth, hypothesis, base);
+  EXPECT_NEAR(full.recall.back(), all.recall, 1e-12);
+  EXPECT_NEAR(full.precision.back(), all.precision, 1e-12);
+  // The chosen threshold is on the curve with the chosen figures, which ApplyThreshold's labels
+  // give again.
+  const ThresholdChoice best = BestReleaseThreshold(truth, hypothesis, score, base);
+  const auto at = std::find(full.threshold.begin(), full.threshold.end(), best.threshold);
+  ASSERT_NE(at, full.threshold.end());
+  const size_t i = static_cast<size_t>(at - full.threshold.begin());
+  const PrecisionRecall chosen =
+      ReleaseCounts(truth, ApplyThreshold(hypothesis, score, best.threshold), base);
+  EXPECT_NEAR(full.precision[i], chosen.precision, 1e-12);
+  EXPECT_NEAR(full.recall[i], chosen.recall, 1e-12);
+  EXPECT_NEAR(full.f1[i], best.figures.f1, 1e-12);
+  EXPECT_NEAR(*std::max_element(full.f1.begin(), full.f1.end()), best.figures.f1, 1e-12);
+  // Thinned to 10: the first and last kept, every point one of the full curve's.
+  const ReleaseCurve thin = ReleasePrecisionRecallCurve(truth, hypothesis, score, base, 10);
+  ASSERT_EQ(thin.threshold.size(), 10u);
+  EXPECT_EQ(thin.threshold.front(), full.threshold.front());
+  EXPECT_EQ(thin.threshold.back(), full.threshold.back());
+  for (size_t j = 0; j < thin.threshold.size(); ++j) {
+    const auto k = std::find(full.threshold.begin(), full.threshold.end(), thin.threshold[j]);
+    ASSERT_NE(k, full.threshold.end()) << j;
+    EXPECT_EQ(thin.recall[j], full.recall[k - full.threshold.begin()]) << j;
+    EXPECT_EQ(thin.precision[j], full.precision[k - full.threshold.begin()]) << j;
+  }
+  // The default keeps at most ReleaseCurve::kPoints; no candidates, no curve.
+  EXPECT_EQ(ReleasePrecisionRecallCurve(truth, hypothesis, score, base).threshold.size(),
+            full.threshold.size());
+  EXPECT_TRUE(ReleasePrecisionRecallCurve({}, {}, {}, base).threshold.empty());
+}
+
 TEST(Detection, ReleaseCountsAsTheAuthorsCountThem) {
   // true:      1  1  2  0  0  3
   // predicted: 1  2  0  0  1  3
@@ -66,6 +133,17 @@ TEST(Detection, ReleaseCountsAsTheAuthorsCountThem) {
   const PrecisionRecall c2 = ReleaseCountsOfClass(truth, predicted, 2);
   EXPECT_EQ(c2.precision, 0.0);
   EXPECT_EQ(c2.f1, 0.0);
+  // Pooled over the classes (Table 3's overall): the release's tp and fn, and its fp plus the
+  // positive labelled another class (1 -> 2 is also a false positive of class 2).
+  std::vector<PrecisionRecall> per_class;
+  for (int l = 1; l <= 3; ++l) per_class.push_back(ReleaseCountsOfClass(truth, predicted, l));
+  const PrecisionRecall pooled = PoolCounts(per_class, 0.5);
+  EXPECT_EQ(pooled.tp, r.tp);
+  EXPECT_EQ(pooled.fn, r.fn);
+  EXPECT_EQ(pooled.fp, r.fp + 1);
+  EXPECT_DOUBLE_EQ(pooled.precision, 2.0 / 4);
+  EXPECT_DOUBLE_EQ(pooled.recall, r.recall);
+  EXPECT_DOUBLE_EQ(pooled.f1, 2 * 0.5 * 0.25 / (0.5 + 0.25));
 }
 
 TEST(Detection, OneToOneMatchesEachTruthOnce) {

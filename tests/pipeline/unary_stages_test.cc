@@ -509,8 +509,51 @@ TEST_F(UnaryStagesTest, CrfStagesLearnScoreCacheAndReadBack) {
       EXPECT_GE(a.mean, 0.0);
       EXPECT_LE(a.mean, 1.0);
     }
+  // The precision-recall curves (release figures over the swept scores): the baseline's argmax
+  // labels every candidate, so its figures are its curve's last point (1e-12); a threshold
+  // rule's operating point lies between the curve points on either side of its threshold
+  // (recall rises as the threshold falls).
+  ASSERT_EQ(detections->release_curves.size(), detections->ks.size());
+  for (size_t k = 0; k < detections->ks.size(); ++k) {
+    ASSERT_EQ(detections->release_curves[k].size(), 3u);
+    const ReleaseCurve& baseline = detections->release_curves[k][0];
+    ASSERT_FALSE(baseline.recall.empty());
+    EXPECT_NEAR(baseline.recall.back(), detections->release[k][0].recall, 1e-12);
+    EXPECT_NEAR(baseline.precision.back(), detections->release[k][0].precision, 1e-12);
+    for (size_t c = 0; c < 3; ++c) {
+      if (detections->decisions[c].rule != "threshold") continue;
+      const ReleaseCurve& curve = detections->release_curves[k][c];
+      const double t = detections->decisions[c].threshold, r = detections->release[k][c].recall;
+      double below = 0, above = 1;  // recall at the nearest points labelling less / more
+      for (size_t i = 0; i < curve.threshold.size(); ++i)
+        if (curve.threshold[i] >= t) {
+          below = curve.recall[i];
+        } else {
+          above = std::min(above, curve.recall[i]);
+        }
+      EXPECT_LE(below, r + 1e-12) << "K index " << k << ", " << detections->configurations[c];
+      EXPECT_GE(above + 1e-12, r) << "K index " << k << ", " << detections->configurations[c];
+    }
+  }
+  // Table 3's overall: every class pooled has the release's tp and fn, and at least its fp.
+  const size_t per_class_k = static_cast<size_t>(
+      std::find(detections->ks.begin(), detections->ks.end(), detections->per_class_k) -
+      detections->ks.begin());
+  ASSERT_LT(per_class_k, detections->ks.size());
+  ASSERT_EQ(detections->per_class_pooled.size(), 3u);
+  for (size_t c = 0; c < 3; ++c) {
+    const PrecisionRecall& pooled = detections->per_class_pooled[c];
+    const PrecisionRecall& release = detections->release[per_class_k][c];
+    EXPECT_EQ(pooled.tp, release.tp) << c;
+    EXPECT_EQ(pooled.fn, release.fn) << c;
+    EXPECT_GE(pooled.fp, release.fp) << c;
+    EXPECT_NEAR(pooled.recall, release.recall, 1e-12) << c;
+  }
   const std::string detect_json = DetectJson(*detections);
   EXPECT_NE(detect_json.find("\"one_to_one\""), std::string::npos);
+  EXPECT_NE(detect_json.find("\"pr_curve\""), std::string::npos);
+  EXPECT_NE(detect_json.find("\"operating_point\""), std::string::npos);
+  EXPECT_NE(PerClassJson(*detections).find("\"overall\""), std::string::npos);
   EXPECT_NE(ApJson(*detections).find("\"iou_0.25\""), std::string::npos);
   EXPECT_NE(PerClassJson(*detections).find("\"reweighted_f1\""), std::string::npos);
   EXPECT_FALSE(detections->amodal);  // no eval.synth_truth

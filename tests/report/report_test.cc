@@ -24,6 +24,7 @@
 #include <nlohmann/json.hpp>
 
 #include "lib/core/proto_text.h"
+#include "lib/eval/detection.h"
 #include "lib/pipeline/boundary_stage.h"
 #include "lib/pipeline/crf_stage.h"
 #include "lib/pipeline/dataset_stage.h"
@@ -38,6 +39,7 @@
 #include "lib/pipeline/unary_models_stage.h"
 #include "lib/report/html.h"
 #include "lib/report/markdown.h"
+#include "lib/report/paper_figures.h"
 #include "lib/report/report.h"
 #include "tests/pipeline/stage_test_util.h"
 #include "tests/store/test_util.h"
@@ -154,6 +156,62 @@ std::string MarkdownTable(const std::string& md, const std::string& title) {
   if (rows == std::string::npos) return "";
   const size_t end = md.find("\n\n", rows + 1);
   return md.substr(at, end == std::string::npos ? std::string::npos : end - at);
+}
+
+// The paper's tables as transcribed: Table 2's cells in the report's order (P, R, F1) from the
+// paper's recall / precision / F1, each F1 that of its P and R to the paper's rounding (0.03
+// points); Table 3's m summing to its overall m (3050), cabinet its m_max, and its seg. column
+// summing to 145.7 (the sum ../shared/REFERENCE.md quotes), to 0.05 points.
+TEST(PaperFigures, TablesAsThePaperPrintsThem) {
+  const report::PaperDetection all15 = report::PaperTable2("all", 15);
+  ASSERT_TRUE(all15.precision && all15.recall && all15.f1);
+  EXPECT_NEAR(*all15.precision, 0.3704, 1e-12);
+  EXPECT_NEAR(*all15.recall, 0.3419, 1e-12);
+  EXPECT_NEAR(*all15.f1, 0.3556, 1e-12);
+  const report::PaperDetection dpm8 = report::PaperTable2(report::kPaperDpm, 8);
+  ASSERT_TRUE(dpm8.precision && dpm8.recall);
+  EXPECT_NEAR(*dpm8.precision, 0.0447, 1e-12);
+  EXPECT_NEAR(*dpm8.recall, 0.3822, 1e-12);
+  int cells = 0;
+  std::vector<report::PaperDetection> rows;
+  for (int k : report::PaperTable2Ks()) {
+    rows.push_back(report::PaperTable2(report::kPaperDpm, k));
+    for (std::string_view c : report::PaperConfigurations()) rows.push_back(report::PaperTable2(c, k));
+  }
+  for (std::string_view c : report::PaperConfigurations()) rows.push_back(report::PaperTable2Milp(c));
+  for (const report::PaperDetection& p : rows) {
+    ASSERT_TRUE(p.precision && p.recall && p.f1);
+    EXPECT_NEAR(F1(*p.precision, *p.recall), *p.f1, 3e-4);
+    ++cells;
+  }
+  EXPECT_EQ(cells, 4 * 6 + 5);
+  EXPECT_FALSE(report::PaperTable2("all", 6).f1);
+  EXPECT_FALSE(report::PaperTable2("baseline", 15).f1) << "not a configuration of the paper's";
+  EXPECT_FALSE(report::PaperTable2Milp(report::kPaperDpm).f1);
+
+  const std::vector<std::string> classes = {
+      "mantel", "counter", "toilet", "sink", "bathtub", "bed", "headboard", "table", "shelf",
+      "cabinet", "sofa", "chair", "chest", "refrigerator", "oven", "microwave", "blinds",
+      "curtain", "board", "monitor", "printer"};
+  int m_sum = 0, m_max = 0;
+  double seg_sum = 0;
+  for (const std::string& c : classes) {
+    const report::PaperClassF1 p = report::PaperTable3(c, "seg.");
+    ASSERT_TRUE(p.count && p.reweighted_f1) << c;
+    m_sum += *p.count;
+    m_max = std::max(m_max, *p.count);
+    seg_sum += *p.reweighted_f1;
+    for (std::string_view config : report::PaperConfigurations())
+      EXPECT_TRUE(report::PaperTable3(c, config).reweighted_f1) << c << " " << config;
+  }
+  EXPECT_EQ(m_sum, report::kPaperTable3OverallCount);
+  EXPECT_EQ(m_max, *report::PaperTable3("cabinet", "all").count);
+  EXPECT_NEAR(*report::PaperTable3("cabinet", "all").reweighted_f1, 0.445, 1e-12);
+  EXPECT_NEAR(seg_sum, 1.457, 5e-4);
+  EXPECT_NEAR(*report::PaperTable3Overall("all"), 0.3504, 1e-12);
+  EXPECT_NEAR(*report::PaperTable3Overall("seg."), 0.2822, 1e-12);
+  EXPECT_FALSE(report::PaperTable3("cabinet", "baseline").reweighted_f1);
+  EXPECT_FALSE(report::PaperTable3("lamp", "all").count);
 }
 
 class ReportTest : public testing::Test {
@@ -315,10 +373,58 @@ TEST_F(ReportTest, HtmlHoldsEveryTableAndPlotWithTheStoredFigures) {
   EXPECT_TRUE(HasCell(TableHtml(html, "unaries-table"), "paper", "54.5"));
   EXPECT_TRUE(HasCell(TableHtml(html, "recall-table"), "paper", "43.0"));
   EXPECT_TRUE(HasCell(TableHtml(html, "recall-table"), "paper", "75.0"));
-  for (const char* id : {"table2-table", "table3-table", "table3-reweighted"}) {
+  for (const char* id : {"table2-table", "table3-reweighted"}) {
     const std::string table = TableHtml(html, id);
     EXPECT_NE(table.find("paper (NYUv2)"), std::string::npos) << id;
   }
+  // Table 2: the paper's figures as it prints them, beside ours at the Ks both have (here 15);
+  // its DPM row is the paper's alone (ours "-"), its MILP row last.
+  const std::string table2_html = TableHtml(html, "table2-table");
+  EXPECT_TRUE(HasCell(table2_html, "paper", "35.56"));  // all, K = 15: F1
+  EXPECT_TRUE(HasCell(table2_html, "paper", "37.04"));  // precision
+  EXPECT_TRUE(HasCell(table2_html, "paper", "34.19"));  // recall
+  EXPECT_FALSE(HasCell(table2_html, "paper", "35.23")) << "K = 8 is not one of ours here";
+  EXPECT_TRUE(std::regex_search(
+      table2_html,
+      std::regex("<td class=\"text\">DPM \\(paper&apos;s context-free reference\\)</td>"
+                 "(<td class=\"missing[^\"]*\">-</td>){3}<td class=\"paper[^\"]*\">3\\.56</td>"
+                 "<td class=\"paper\">40\\.47</td><td class=\"paper\">6\\.54</td>")))
+      << table2_html.substr(0, 3000);
+  EXPECT_NE(table2_html.find("MILP"), std::string::npos);
+  EXPECT_TRUE(HasCell(table2_html, "paper", "41.92"));  // MILP, all: precision
+  // Table 3: the paper's reweighted F1 per configuration and its pooled overall row, beside our
+  // pooled overall F1 as stored; the plain table has no paper column (the paper prints none).
+  const std::string reweighted_html = TableHtml(html, "table3-reweighted");
+  EXPECT_TRUE(HasCell(reweighted_html, "paper", "44.5"));   // cabinet, all
+  EXPECT_TRUE(HasCell(reweighted_html, "paper", "27.8"));   // cabinet, seg.
+  EXPECT_TRUE(HasCell(reweighted_html, "paper", "566"));    // cabinet's m
+  EXPECT_TRUE(HasCell(reweighted_html, "paper", "35.04"));  // overall, all
+  EXPECT_TRUE(HasCell(reweighted_html, "paper", "28.22"));  // overall, seg.
+  EXPECT_TRUE(HasCell(reweighted_html, "paper", "3050"));
+  EXPECT_EQ(TableHtml(html, "table3-table").find("paper (NYUv2)"), std::string::npos);
+  auto per_class = StoredJson("per-class");
+  ASSERT_TRUE(per_class.ok()) << per_class.status().ToString();
+  const nlohmann::json pc = nlohmann::json::parse(*per_class);
+  ASSERT_TRUE(pc["overall"]["f1"]["all"].is_number());
+  const std::string overall_all =
+      fmt::format("{:.1f}", 100 * pc["overall"]["f1"]["all"].get<double>());
+  const size_t overall_row =
+      reweighted_html.find("<td class=\"text\">overall (every class pooled)</td>");
+  ASSERT_NE(overall_row, std::string::npos);
+  EXPECT_TRUE(HasCell(reweighted_html.substr(overall_row), "num", overall_all)) << overall_all;
+  // The pooled overall is not the mean of the classes' F1 (the mean row is separate).
+  EXPECT_NE(reweighted_html.find("<td class=\"text\">mean (classes with m &gt; 0)</td>"),
+            std::string::npos);
+  // Table 2's precision-recall plots: one per K, curves of "all" and the baseline, the
+  // configurations' operating points and the paper's "all" at K = 15.
+  for (const char* id : {"id=\"table2-pr-0\"", "id=\"table2-pr-0-6\"", "id=\"table2-pr-0-15\""})
+    EXPECT_NE(html.find(id), std::string::npos) << id;
+  const size_t pr15 = html.find("id=\"table2-pr-0-15\"");
+  ASSERT_NE(pr15, std::string::npos);
+  const std::string pr15_svg = html.substr(pr15, html.find("</svg>", pr15) - pr15);
+  EXPECT_GE(Count(pr15_svg, "<polyline"), 2) << "all and the baseline";
+  EXPECT_NE(pr15_svg.find(">paper all (NYUv2)<"), std::string::npos);
+  EXPECT_GE(Count(pr15_svg, "<circle"), 4) << "3 operating points and the paper's";
   // Ours are labelled with the experiment's dataset.
   EXPECT_NE(table1_html.find("<span class=\"sub\">synth (synthetic, NYUv2 layout)</span>"),
             std::string::npos);
@@ -359,7 +465,8 @@ TEST_F(ReportTest, MarkdownHasTheSameTablesAndItsFiguresAreWritten) {
   ASSERT_FALSE(md.empty());
   // As many tables, and each titled table with as many rows.
   EXPECT_EQ(Count(html, "<table"), Count(md, "\n| --- |"));
-  for (const std::string id : {"table1-table", "table2-table", "table3-table", "ap-summary"}) {
+  for (const std::string id :
+       {"table1-table", "table2-table", "table3-table", "table3-reweighted", "ap-summary"}) {
     const report::Table* table = nullptr;
     for (const report::Section& s : document->sections)
       for (const report::Block& b : s.blocks)
@@ -369,8 +476,9 @@ TEST_F(ReportTest, MarkdownHasTheSameTablesAndItsFiguresAreWritten) {
     ASSERT_FALSE(block.empty()) << table->title;
     // Header, separator, then the rows.
     EXPECT_EQ(Count(block, "\n|"), static_cast<int>(table->rows.size()) + 2) << id;
-    if (id == "ap-summary") {
-      EXPECT_EQ(block.find("paper (NYUv2)"), std::string::npos) << "the paper reports no AP";
+    if (id == "ap-summary" || id == "table3-table") {
+      EXPECT_EQ(block.find("paper (NYUv2)"), std::string::npos)
+          << id << ": the paper reports no AP, and no plain per-class F1";
     } else {
       EXPECT_NE(block.find("paper (NYUv2)"), std::string::npos) << id;
     }
