@@ -13,7 +13,7 @@ namespace {
 
 constexpr std::array<const char*, kNumPotentials> kNames = {
     "scene", "segmentation", "geometry", "ranking", "background",
-    "scene-object", "object-object", "close-to", "on-top-of", "class-bias"};
+    "scene-object", "object-object", "close-to", "on-top-of", "class-bias", "class-unaries"};
 
 bool IsObjectPotential(Potential p) {
   return p != Potential::kScene;
@@ -57,7 +57,21 @@ bool Configuration::HasObjectVariables() const {
 }
 
 int Configuration::NumWeights(int classes) const {
-  return static_cast<int>(potentials.size()) + (class_bias ? classes : 0);
+  int n = static_cast<int>(potentials.size()) + (class_bias ? classes : 0);
+  if (class_unaries && Has(Potential::kSegmentation)) n += classes + 1;
+  if (class_unaries && Has(Potential::kGeometry)) n += classes;
+  return n;
+}
+
+int Configuration::ClassSegmentationWeight(int cls, int classes) const {
+  if (!class_unaries || !Has(Potential::kSegmentation) || cls < 0 || cls > classes) return -1;
+  return static_cast<int>(potentials.size()) + (class_bias ? classes : 0) + cls;
+}
+
+int Configuration::ClassGeometryWeight(int cls, int classes) const {
+  if (!class_unaries || !Has(Potential::kGeometry) || cls < 1 || cls > classes) return -1;
+  return static_cast<int>(potentials.size()) + (class_bias ? classes : 0) +
+         (Has(Potential::kSegmentation) ? classes + 1 : 0) + cls - 1;
 }
 
 int Configuration::ClassBiasWeight(int cls) const {
@@ -76,6 +90,12 @@ std::vector<std::string> Configuration::WeightNames(
   for (Potential p : potentials) names.push_back(PotentialName(p));
   if (class_bias)
     for (const std::string& c : class_names) names.push_back("class-bias:" + c);
+  if (class_unaries && Has(Potential::kSegmentation)) {
+    if (!class_names.empty()) names.push_back("segmentation:background");
+    for (const std::string& c : class_names) names.push_back("segmentation:" + c);
+  }
+  if (class_unaries && Has(Potential::kGeometry))
+    for (const std::string& c : class_names) names.push_back("geometry:" + c);
   return names;
 }
 
@@ -101,10 +121,11 @@ StatusOr<Configuration> ParseConfiguration(const holiscene::CrfConfiguration& co
     if (*p == Potential::kRanking && !c.on_candidates)
       return Status::InvalidArgument(where + ": \"ranking\" needs on: \"candidates\" (ground-truth "
                                      "cuboids have no segment to rank)");
-    if (*p == Potential::kClassBias) {
-      if (c.class_bias)
-        return Status::InvalidArgument(where + ": \"class-bias\" is listed twice");
-      c.class_bias = true;
+    if (*p == Potential::kClassBias || *p == Potential::kClassUnaries) {
+      bool& flag = *p == Potential::kClassBias ? c.class_bias : c.class_unaries;
+      if (flag)
+        return Status::InvalidArgument(where + ": \"" + config.potentials(i) + "\" is listed twice");
+      flag = true;
       continue;
     }
     if (!on.insert(*p).second)
@@ -112,6 +133,9 @@ StatusOr<Configuration> ParseConfiguration(const holiscene::CrfConfiguration& co
   }
   if (on.empty() && !c.class_bias)
     return Status::InvalidArgument(field + ".potentials: none is on");
+  if (c.class_unaries && !on.count(Potential::kSegmentation) && !on.count(Potential::kGeometry))
+    return Status::InvalidArgument(field + ".potentials: \"class-unaries\" needs \"segmentation\" "
+                                   "or \"geometry\"");
   if (c.class_bias && c.on_candidates) on.insert(Potential::kBackground);
   if (c.on_candidates && std::any_of(on.begin(), on.end(), IsObjectPotential))
     on.insert(Potential::kBackground);
@@ -124,8 +148,9 @@ StatusOr<Configuration> ParseConfiguration(const holiscene::CrfConfiguration& co
     const std::string where = field + ".initial_weights[" + std::to_string(i) + "].potential";
     auto p = PotentialFromName(config.initial_weights(i).potential());
     if (!p.ok()) return Status::InvalidArgument(where + ": " + p.status().message());
-    if (*p == Potential::kClassBias)
-      return Status::InvalidArgument(where + ": the class biases start at 0 (no initial weight)");
+    if (*p == Potential::kClassBias || *p == Potential::kClassUnaries)
+      return Status::InvalidArgument(where + ": the per-class weights start at 0 (no initial "
+                                     "weight)");
     const int w = c.WeightOf(*p);
     if (w < 0)
       return Status::InvalidArgument(where + ": \"" + config.initial_weights(i).potential() +
@@ -139,19 +164,24 @@ StatusOr<Configuration> ParseConfiguration(const holiscene::CrfConfiguration& co
 }
 
 std::vector<holiscene::CrfConfiguration> BuiltInConfigurations() {
-  const std::vector<std::string> app = {"segmentation", "geometry"};
+  // The paper's Table 1 row names as its figures read them: "app." is the appearance unaries
+  // (segmentation + scene appearance: its app. rows sit just above segmentation only and move
+  // the scene figure), "unaries" all three.
+  const std::vector<std::string> seg_geo = {"segmentation", "geometry"};
+  const std::vector<std::string> app = {"scene", "segmentation"};
   const std::vector<std::string> unaries = {"scene", "segmentation", "geometry"};
   auto plus = [](std::vector<std::string> a, std::vector<std::string> b) {
     a.insert(a.end(), b.begin(), b.end());
     return a;
   };
   const std::vector<std::string> so = {"scene-object"}, oo = {"object-object"},
-                                 spa = {"close-to", "on-top-of"}, cb = {"class-bias"};
+                                 spa = {"close-to", "on-top-of"},
+                                 cb = {"class-bias", "class-unaries"};
   return {
       Make("scene appearance only", "truth", {"scene"}),
       Make("segmentation only", "truth", {"segmentation"}),
       Make("geometry only", "truth", {"geometry"}),
-      Make("seg. + geo.", "truth", app),
+      Make("seg. + geo.", "truth", seg_geo),
       Make("app. + scene-obj", "truth", plus(app, so)),
       Make("app. + obj-obj", "truth", plus(app, oo)),
       Make("app. + obj-spa", "truth", plus(app, spa)),
@@ -162,12 +192,13 @@ std::vector<holiscene::CrfConfiguration> BuiltInConfigurations() {
       Make("unaries + scene-obj + obj-spa", "truth", plus(plus(unaries, so), spa)),
       Make("unaries + obj-obj + obj-spa", "truth", plus(plus(unaries, oo), spa)),
       Make("all combined", "truth", plus(plus(plus(unaries, so), oo), spa)),
-      // On candidates every row has a bias per class (with the background's): chosen on
-      // nyu-like's validation frames, where it raised every row's release F1 (seg. 0.130 ->
-      // 0.146, all 0.211 -> 0.227).
-      Make("seg.", "candidates", {"segmentation", "class-bias"}),
-      Make("seg.+geo.", "candidates", plus(app, cb)),
-      Make("seg.+geo.+rank", "candidates", plus(plus(app, {"ranking"}), cb)),
+      // On candidates every row has a bias per class (with the background's) and a weight per
+      // class for its segmentation and geometry scores, each chosen on nyu-like's validation
+      // frames, where each raised every row's release F1 (the bias: seg. 0.130 -> 0.146, all
+      // 0.211 -> 0.227; the class unaries then: seg. 0.150 -> 0.170, all 0.235 -> 0.253).
+      Make("seg.", "candidates", plus({"segmentation"}, cb)),
+      Make("seg.+geo.", "candidates", plus(seg_geo, cb)),
+      Make("seg.+geo.+rank", "candidates", plus(plus(seg_geo, {"ranking"}), cb)),
       Make("+scene-object", "candidates", plus(plus(plus(unaries, {"ranking"}), so), cb)),
       Make("all", "candidates",
            plus(plus(plus(plus(plus(unaries, {"ranking"}), so), oo), spa), cb)),
@@ -339,6 +370,8 @@ StatusOr<SceneGraph> BuildSceneGraph(const Configuration& config,
       if (w_rank >= 0) f(w_rank, a) = cls >= 1 ? o.ranking : ranking_threshold;
       if (w_bg >= 0 && cls == 0) f(w_bg, a) = 1.0;
       if (const int w = config.ClassBiasWeight(cls); w >= 0) f(w, a) = 1.0;
+      if (const int w = config.ClassSegmentationWeight(cls, C); w >= 0) f(w, a) = o.segmentation[cls];
+      if (const int w = config.ClassGeometryWeight(cls, C); w >= 0) f(w, a) = o.geometry[cls - 1];
     }
     g.objects.push_back(std::move(f));
   }

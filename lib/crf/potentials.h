@@ -82,8 +82,9 @@ enum class Potential {
   kCloseTo,
   kOnTopOf,
   kClassBias,
+  kClassUnaries,
 };
-inline constexpr int kNumPotentials = 10;
+inline constexpr int kNumPotentials = 11;
 
 // "scene", "segmentation", ..., "background".
 const char* PotentialName(Potential p);
@@ -98,6 +99,10 @@ struct Configuration {
   // "class-bias" on: one more weight per object class, after the potentials' (not in
   // `potentials`, whose weights are one each).
   bool class_bias = false;
+  // "class-unaries" on: the segmentation and geometry potentials (those on) have a weight per
+  // class besides their shared one (segmentation also the background's), after the class
+  // biases; they start at 0, so the L2 term pulls each class toward the shared weight.
+  bool class_unaries = false;
   bool Has(Potential p) const;
   int WeightOf(Potential p) const;      // index into the weights, -1 when off
   bool HasSceneVariable() const;        // scene or scene-object on
@@ -105,8 +110,13 @@ struct Configuration {
   // The weights over `classes` object classes: the potentials', then the class biases.
   int NumWeights(int classes) const;
   int ClassBiasWeight(int cls) const;   // the weight of class cls (1..C), -1 when off
+  // The per-class segmentation weight of class cls (0..C, 0 = background) and geometry weight
+  // (1..C), over `classes` classes; -1 when off.
+  int ClassSegmentationWeight(int cls, int classes) const;
+  int ClassGeometryWeight(int cls, int classes) const;
   Eigen::VectorXd InitialWeights(int classes) const;  // the biases start at 0
-  // "segmentation", ..., then "class-bias:<name>" per class when on.
+  // "segmentation", ..., then "class-bias:<name>" per class when on, then
+  // "segmentation:<name>" (background first) and "geometry:<name>" when class-unaries are on.
   std::vector<std::string> WeightNames(const std::vector<std::string>& class_names = {}) const;
 };
 
@@ -117,7 +127,7 @@ StatusOr<Configuration> ParseConfiguration(const holiscene::CrfConfiguration& co
                                            double default_initial_weight, const std::string& field);
 
 // The built-in set: the paper's Table 1 rows (on ground truth, named exactly as the paper) and
-// Table 2 rows (on candidates, each with "class-bias" too).
+// Table 2 rows (on candidates, each with "class-bias" and "class-unaries" too).
 std::vector<holiscene::CrfConfiguration> BuiltInConfigurations();
 // The configurations of a CRF section: its own, or the built-in set when it names none; names
 // must be unique.

@@ -12,20 +12,40 @@
 namespace hs {
 namespace {
 
-// The paper's Table 1 (NYUv2, ground-truth cuboids), where it gives a figure.
-std::optional<double> PaperObjects(const std::string& name) {
-  static const std::map<std::string, double> figures = {
-      {"segmentation only", 0.5446}, {"geometry only", 0.4285}, {"seg. + geo.", 0.5902},
-      {"all combined", 0.6049}};
+// The paper's Table 1 (NYUv2, ground-truth cuboids): objects / scenes, where it gives a figure.
+// Rows without a scene variable have no scene figure; those with scene appearance but no
+// scene-object potential print scene appearance only's 55.20 (nothing else touches the scene).
+struct PaperRow {
+  std::optional<double> objects, scenes;
+};
+const PaperRow* PaperTable1(const std::string& name) {
+  static const std::map<std::string, PaperRow> figures = {
+      {"scene appearance only", {std::nullopt, 0.5520}},
+      {"segmentation only", {0.5446, std::nullopt}},
+      {"geometry only", {0.4285, std::nullopt}},
+      {"seg. + geo.", {0.5902, std::nullopt}},
+      {"app. + scene-obj", {0.5587, 0.5749}},
+      {"app. + obj-obj", {0.5449, 0.5520}},
+      {"app. + obj-spa", {0.5561, 0.5520}},
+      {"unaries + scene-obj", {0.6000, 0.5765}},
+      {"unaries + obj-obj", {0.5892, 0.5520}},
+      {"unaries + obj-spa", {0.5941, 0.5520}},
+      {"unaries + scene-obj + obj-obj", {0.6013, 0.5856}},
+      {"unaries + scene-obj + obj-spa", {0.6033, 0.5810}},
+      {"unaries + obj-obj + obj-spa", {0.5928, 0.5520}},
+      {"all combined", {0.6049, 0.5872}}};
   auto it = figures.find(name);
-  return it == figures.end() ? std::nullopt : std::optional<double>(it->second);
+  return it == figures.end() ? nullptr : &it->second;
+}
+
+std::optional<double> PaperObjects(const std::string& name) {
+  const PaperRow* row = PaperTable1(name);
+  return row ? row->objects : std::nullopt;
 }
 
 std::optional<double> PaperScenes(const std::string& name) {
-  static const std::map<std::string, double> figures = {{"scene appearance only", 0.5520},
-                                                        {"all combined", 0.5872}};
-  auto it = figures.find(name);
-  return it == figures.end() ? std::nullopt : std::optional<double>(it->second);
+  const PaperRow* row = PaperTable1(name);
+  return row ? row->scenes : std::nullopt;
 }
 
 }  // namespace

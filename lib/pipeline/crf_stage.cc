@@ -487,7 +487,7 @@ StatusOr<std::unique_ptr<holiscene::CrfModel>> LearnModel(
   model->set_configuration(config.name);
   model->set_on(config.on_candidates ? "candidates" : "truth");
   std::vector<std::string> class_names;
-  if (config.class_bias) {
+  if (config.class_bias || config.class_unaries) {
     HS_ASSIGN_OR_RETURN(holiscene::UnaryClasses classes,
                         ReadClasses(*context.store, features));
     class_names.assign(classes.objects().begin(), classes.objects().end());

@@ -191,12 +191,8 @@ StatusOr<StageRunSummary> RunFeaturesStage(const StageContext& context) {
           const Cuboid c = CuboidFromProto(p->cuboid());
           HS_RETURN_IF_ERROR(fill(c, u));
           u->set_proposal(fc.kept(i));
-          if (fold >= 0 && scorer->has_ranker(fold)) {
-            const std::vector<double> f(p->features().begin(), p->features().end());
-            u->set_ranking(static_cast<float>(scorer->RankerScore(fold, f)));
-          } else {
-            u->set_ranking(score_of.count(fc.kept(i)) ? score_of.at(fc.kept(i)) : 0.0f);
-          }
+          // The score that chose it: on a training frame the ranker of the folds without it.
+          u->set_ranking(score_of.count(fc.kept(i)) ? score_of.at(fc.kept(i)) : 0.0f);
           double best = 0;
           int label = 0;
           for (size_t j = 0; j < gt.size(); ++j) {

@@ -1,7 +1,8 @@
 // Stage "features" (hs-extract features): per frame (holiscene.FrameUnaries), every unary the
 // CRF reads, for each kept candidate (at most features.max_candidates, in the candidates' order)
 // and for each evaluated ground-truth cuboid:
-//   ranking       the ranker's predicted overlap (candidates only: ground truth has no segment);
+//   ranking       the ranker's predicted overlap, the score the candidates stage chose it by (on
+//                 a training frame, of the ranker that never saw it); candidates only;
 //   segmentation  the superpixel classifier's calibrated probabilities averaged over the
 //                 cuboid's projected hull, weighted by each superpixel's pixels inside it (C + 1:
 //                 entry 0 the background = floor + wall + ceiling + other, then the classes);
@@ -22,7 +23,7 @@
 
 namespace hs {
 
-inline constexpr int kFeaturesCodeVersion = 1;
+inline constexpr int kFeaturesCodeVersion = 2;  // 2: ranking = the candidates' scores
 
 StatusOr<StageKey> FeaturesStageKey(const StageContext& context);
 StatusOr<StageRunSummary> RunFeaturesStage(const StageContext& context);

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include "lib/core/rng.h"
 #include "lib/io/png.h"
 
 namespace hs {
@@ -110,6 +111,19 @@ StatusOr<std::vector<std::string>> ListStageItems(ArtifactStore& store, const St
     return true;
   }));
   return items;
+}
+
+holiscene::FoldAssignment AssignFrameFolds(const std::vector<std::string>& frames, int folds,
+                                           uint64_t seed, std::string_view stream) {
+  std::vector<std::string> order = frames;
+  std::sort(order.begin(), order.end());
+  Rng rng = FrameRng(seed, stream, "");
+  for (size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[rng.UniformInt(i)]);
+  holiscene::FoldAssignment out;
+  out.set_folds(folds);
+  for (size_t i = 0; i < order.size(); ++i)
+    (*out.mutable_fold_of_frame())[order[i]] = static_cast<int>(i % folds);
+  return out;
 }
 
 }  // namespace hs

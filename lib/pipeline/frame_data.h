@@ -17,6 +17,7 @@
 #include "lib/store/stage_key.h"
 #include "schemas/dataset.pb.h"
 #include "schemas/geometry.pb.h"
+#include "schemas/unaries.pb.h"
 
 namespace hs {
 
@@ -40,6 +41,11 @@ void CuboidToProto(const Cuboid& c, holiscene::Cuboid* out);
 
 Eigen::Matrix3d ToMatrix(const holiscene::Rotation3& r);
 void FromMatrix(const Eigen::Matrix3d& m, holiscene::Rotation3* r);
+
+// `frames` dealt into `folds` folds, whole frames to a fold: sorted, shuffled by `seed` under the
+// name `stream` (each stage that makes folds its own draw), then round-robin.
+holiscene::FoldAssignment AssignFrameFolds(const std::vector<std::string>& frames, int folds,
+                                           uint64_t seed, std::string_view stream);
 
 // Per-frame items of a stage (not its '@' items), in key order.
 StatusOr<std::vector<std::string>> ListStageItems(ArtifactStore& store, const StageKey& key);

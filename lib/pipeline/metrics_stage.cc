@@ -30,7 +30,7 @@ namespace {
 const std::map<std::string, int>& CodeVersions() {
   static const std::map<std::string, int> versions = {
       {"layout", 2},  {"gt-fit", 1}, {"boundaries", 1}, {"proposals", 3},
-      {"recall", 1},  {"unaries", 2}, {"table1", 1},    {"detect", 3},
+      {"recall", 1},  {"unaries", 2}, {"table1", 2},    {"detect", 3},
       {"per-class", 4}, {"ap", 2},   {"learning", 2}};
   return versions;
 }

@@ -1005,29 +1005,7 @@ void TakeRows(const RankerRows& rows, const std::vector<size_t>& subset, std::ve
 
 }  // namespace
 
-StatusOr<holiscene::SvmModel> TrainRankerOn(const StageContext& context,
-                                            const std::vector<std::string>& frames, double c,
-                                            double gamma) {
-  ArtifactStore& store = *context.store;
-  const holiscene::RankerConfig& config = context.experiment->ranker();
-  HS_ASSIGN_OR_RETURN(const StageDefinition def, RankerDefinition(context));
-  if (!config.model_from().empty())
-    return Status::FailedPrecondition(
-        "ranker.model_from: the ranker is another experiment's; it has no fold models here");
-  HS_ASSIGN_OR_RETURN(RankerRows rows, CollectRankerRows(store, def.inputs[0], def.inputs[1], frames));
-  if (rows.targets.size() < 10)
-    return Status::FailedPrecondition(fmt::format(
-        "ranker: {} proposals in {} frames; need at least 10", rows.targets.size(), rows.frames));
-  SvmOptions options;
-  options.type = SvmType::kEpsilonSvr;
-  options.epsilon = config.epsilon();
-  options.seed = context.experiment->seed();
-  options.c = c;
-  options.gamma = gamma;
-  std::vector<double> x, y;
-  TakeRows(rows, EvenSubset(rows.targets.size(), config.max_samples()), &x, &y);
-  return TrainSvm(x, rows.num_features, y, options);
-}
+std::string RankerFoldItem(int fold) { return fmt::format("@fold-{}", fold); }
 
 StatusOr<StageRunSummary> RunRankerStage(const StageContext& context) {
   ArtifactStore& store = *context.store;
@@ -1116,7 +1094,34 @@ StatusOr<StageRunSummary> RunRankerStage(const StageContext& context) {
   double mean = 0;
   for (double v : y) mean += v;
   model.set_mean_target(y.empty() ? 0 : mean / y.size());
-  return RunPerFrameStage(store, def, {}, nullptr, context.runner, {{"@model", &model}});
+
+  // The out-of-fold models, each trained as the whole split's (its C and gamma, an even subset
+  // of at most max_samples rows) on the training frames outside one fold.
+  const int folds = std::min<int>(config.folds(), static_cast<int>(train.size()));
+  const holiscene::FoldAssignment assignment =
+      AssignFrameFolds(train, folds, context.experiment->seed(), "ranker-folds");
+  std::vector<holiscene::RankerModel> fold_models(folds);
+  std::vector<std::string> fold_items;
+  for (int fold = 0; fold < folds; ++fold) {
+    std::vector<size_t> outside, subset;
+    for (size_t r = 0; r < n; ++r)
+      if (assignment.fold_of_frame().at(train[rows.frame[r]]) != fold) outside.push_back(r);
+    for (size_t i : EvenSubset(outside.size(), config.max_samples())) subset.push_back(outside[i]);
+    TakeRows(rows, subset, &x, &y);
+    HS_ASSIGN_OR_RETURN(*fold_models[fold].mutable_svm(),
+                        TrainSvm(x, rows.num_features, y, options));
+    fold_models[fold].set_c(best.c);
+    fold_models[fold].set_gamma(best.gamma);
+    fold_models[fold].set_train_samples(static_cast<int>(subset.size()));
+    fold_models[fold].set_train_frames(static_cast<int>(std::count_if(
+        train.begin(), train.end(),
+        [&](const std::string& f) { return assignment.fold_of_frame().at(f) != fold; })));
+    fold_items.push_back(RankerFoldItem(fold));
+  }
+  spdlog::info("ranker: {} out-of-fold models", folds);
+  std::vector<StageLevelItem> items = {{"@model", &model}, {"@folds", &assignment}};
+  for (int fold = 0; fold < folds; ++fold) items.push_back({fold_items[fold], &fold_models[fold]});
+  return RunPerFrameStage(store, def, {}, nullptr, context.runner, items);
 }
 
 StatusOr<NmsOptions> CandidatesNmsOptions(const holiscene::CandidatesConfig& config) {
@@ -1145,13 +1150,36 @@ StatusOr<StageRunSummary> RunCandidatesStage(const StageContext& context) {
   HS_RETURN_IF_ERROR(RequireComplete(store, ranker));
   holiscene::RankerModel model;
   HS_RETURN_IF_ERROR(store.Get(ranker.ItemKey("@model"), &model));
-  HS_ASSIGN_OR_RETURN(SvmPredictor predictor, SvmPredictor::Create(model.svm()));
+  HS_ASSIGN_OR_RETURN(SvmPredictor whole, SvmPredictor::Create(model.svm()));
+  // The out-of-fold models (none when the ranker is another experiment's: every frame here is
+  // then scored by its whole split's model).
+  holiscene::FoldAssignment folds;
+  if (const Status s = store.Get(ranker.ItemKey("@folds"), &folds); !s.ok() && !s.IsNotFound())
+    return s;
+  std::vector<SvmPredictor> fold_predictors;
+  for (int fold = 0; fold < folds.folds(); ++fold) {
+    holiscene::RankerModel m;
+    HS_RETURN_IF_ERROR(store.Get(ranker.ItemKey(RankerFoldItem(fold)), &m));
+    HS_ASSIGN_OR_RETURN(SvmPredictor p, SvmPredictor::Create(m.svm()));
+    if (p.num_features() != whole.num_features())
+      return Status::Corruption(fmt::format("{}: {} features, \"@model\" takes {}",
+                                            ranker.ItemKey(RankerFoldItem(fold)),
+                                            p.num_features(), whole.num_features()));
+    fold_predictors.push_back(std::move(p));
+  }
+  for (const auto& [frame, fold] : folds.fold_of_frame())
+    if (fold < 0 || fold >= folds.folds())
+      return Status::Corruption(fmt::format("{}: frame {} in fold {} of {}",
+                                            ranker.ItemKey("@folds"), frame, fold, folds.folds()));
   HS_ASSIGN_OR_RETURN(std::vector<std::string> items, ListStageItems(store, proposals));
   return RunPerFrameStage(
       store, def, items,
       [&](const std::string& item) -> StatusOr<std::unique_ptr<google::protobuf::Message>> {
         holiscene::FrameProposals fp;
         HS_RETURN_IF_ERROR(store.Get(proposals.ItemKey(item), &fp));
+        const auto in_fold = folds.fold_of_frame().find(item);
+        const SvmPredictor& predictor =
+            in_fold == folds.fold_of_frame().end() ? whole : fold_predictors[in_fold->second];
         std::vector<int> index;
         std::vector<double> scores;
         std::vector<RunLengthMask> masks;

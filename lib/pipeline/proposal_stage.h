@@ -12,10 +12,14 @@
 //     Reads: dataset, layout, boundaries (and the pre-ranker).
 //   "ranker" (hs-train-ranker): "@model" (holiscene.RankerModel), an RBF SVR from a proposal's
 //     features to its best 3D IoU with a ground-truth cuboid of its frame, trained on the
-//     training split; C and gamma by cross-validation. Reads: proposals, gt-cuboids.
+//     training split; C and gamma by cross-validation. With them, one model per fold of the
+//     training frames ("@fold-K", ranker.folds; "@folds" the assignment), trained on the other
+//     folds. Reads: proposals, gt-cuboids.
 //   "candidates" (hs-extract candidates): per frame, every proposal with a cuboid scored by the
 //     ranker, best first, and the ones left by non-maximum suppression
-//     (holiscene.FrameCandidates). Reads: proposals, ranker.
+//     (holiscene.FrameCandidates). A training frame is scored by its fold's model, any other
+//     frame by "@model": the candidates the CRF learns from are chosen as a test frame's are, by
+//     a ranker that never saw them. Reads: proposals, ranker.
 // Thread-safety: as RunPerFrameStage.
 #pragma once
 
@@ -37,8 +41,8 @@ namespace hs {
 
 // Code versions, one per stage: bump a stage's when its algorithm changes.
 inline constexpr int kProposalsCodeVersion = 2;  // 2: subframes, the pre-ranker
-inline constexpr int kRankerCodeVersion = 2;  // 2: folds by whole frames, the C and gamma grid
-inline constexpr int kCandidatesCodeVersion = 1;
+inline constexpr int kRankerCodeVersion = 3;  // 3: out-of-fold models
+inline constexpr int kCandidatesCodeVersion = 2;  // 2: training frames by out-of-fold rankers
 
 StatusOr<StageKey> PrerankSamplesStageKey(const StageContext& context);
 // The pre-ranker model the proposals read (this experiment's, or proposals.prerank_model_from's);
@@ -56,13 +60,9 @@ StatusOr<StageRunSummary> RunProposalsStage(const StageContext& context);
 StatusOr<StageRunSummary> RunRankerStage(const StageContext& context);
 StatusOr<StageRunSummary> RunCandidatesStage(const StageContext& context);
 
-// The ranker's SVR trained as the ranker stage trains it (the same rows, sampled the same way)
-// but on `frames` only and with the given C and gamma: the ranker of one fold of the training
-// frames, for out-of-fold ranking scores. The proposals and gt-cuboids stages must be complete.
-// FailedPrecondition when the ranker comes from another experiment (ranker.model_from).
-StatusOr<holiscene::SvmModel> TrainRankerOn(const StageContext& context,
-                                            const std::vector<std::string>& frames, double c,
-                                            double gamma);
+// The ranker stage's item of the model that never saw fold `fold` of the training frames
+// ("@fold-<fold>"; "@folds" says which frame is in which fold).
+std::string RankerFoldItem(int fold);
 
 // Where one frame's proposal time went, in milliseconds.
 struct ProposalTimings {

@@ -46,28 +46,12 @@ StatusOr<StageDefinition> UnaryModelsDefinition(const StageContext& context) {
   HS_ASSIGN_OR_RETURN(StageKey proposals, ProposalsStageKey(context));
   HS_ASSIGN_OR_RETURN(StageKey truth, GtCuboidsStageKey(context));
   HS_ASSIGN_OR_RETURN(StageKey layout, LayoutStageKey(context));
-  HS_ASSIGN_OR_RETURN(StageKey ranker, RankerStageKey(context));
   HS_ASSIGN_OR_RETURN(StageKey dataset,
                       DatasetStageKey(*context.experiment, context.experiment_dir));
   return StageDefinition{"unary-models", kUnaryModelsCodeVersion, &config,
-                         {descriptors, candidates, proposals, truth, layout, ranker, dataset,
+                         {descriptors, candidates, proposals, truth, layout, dataset,
                           SeedKey(context.experiment->seed())}};
 }
-
-// A 3-fold-or-so deal of the training frames: shuffled by the seed, round-robin.
-holiscene::FoldAssignment AssignFrameFolds(const std::vector<std::string>& frames, int folds,
-                                           uint64_t seed) {
-  std::vector<std::string> order = frames;
-  std::sort(order.begin(), order.end());
-  Rng rng = FrameRng(seed, "unary-folds", "");
-  for (size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[rng.UniformInt(i)]);
-  holiscene::FoldAssignment out;
-  out.set_folds(folds);
-  for (size_t i = 0; i < order.size(); ++i)
-    (*out.mutable_fold_of_frame())[order[i]] = static_cast<int>(i % folds);
-  return out;
-}
-
 
 // Training rows of one family: features (row-major), a label and the frame of each row.
 struct Rows {
@@ -84,7 +68,6 @@ struct TrainingData {
   std::vector<int> fold;            // fold of each training frame
   holiscene::UnaryClasses classes;
   Rows segmentation, geometry, scene;
-  double ranker_c = 0, ranker_gamma = 0;
 };
 
 // The rows of `rows` whose frame is not in `fold` (all rows for fold -1), at most `max_rows`
@@ -255,8 +238,7 @@ StatusOr<TrainingData> CollectTrainingData(const StageContext& context, const St
   const StageKey& proposals = def.inputs[2];
   const StageKey& truth = def.inputs[3];
   const StageKey& layout = def.inputs[4];
-  const StageKey& ranker = def.inputs[5];
-  const StageKey& dataset = def.inputs[6];
+  const StageKey& dataset = def.inputs[5];
   TrainingData data;
   holiscene::Split split;
   HS_RETURN_IF_ERROR(store.Get(dataset.ItemKey("@split"), &split));
@@ -267,7 +249,7 @@ StatusOr<TrainingData> CollectTrainingData(const StageContext& context, const St
         data.frames.size()));
   const int folds = std::min<int>(config.folds(), static_cast<int>(data.frames.size()));
   const holiscene::FoldAssignment assignment =
-      AssignFrameFolds(data.frames, folds, context.experiment->seed());
+      AssignFrameFolds(data.frames, folds, context.experiment->seed(), "unary-folds");
   for (const std::string& f : data.frames) data.fold.push_back(assignment.fold_of_frame().at(f));
 
   // Label spaces.
@@ -428,10 +410,6 @@ StatusOr<TrainingData> CollectTrainingData(const StageContext& context, const St
     }
   }
 
-  holiscene::RankerModel ranker_model;
-  HS_RETURN_IF_ERROR(store.Get(ranker.ItemKey("@model"), &ranker_model));
-  data.ranker_c = ranker_model.c();
-  data.ranker_gamma = ranker_model.gamma();
   spdlog::info("unary-models: {} training frames in {} folds; {} superpixel rows ({} dims), {} "
                "geometry rows, {} scene rows over {} types",
                data.frames.size(), folds, data.segmentation.size(), data.segmentation.dims,
@@ -556,7 +534,6 @@ StatusOr<StageRunSummary> RunUnaryModelsStage(const StageContext& context) {
       items.push_back(UnaryModelItem("geometry", l, fold));
     for (int s = 0; s < data.classes.scenes_size(); ++s)
       items.push_back(UnaryModelItem("scene", s, fold));
-    if (fold >= 0) items.push_back(UnaryModelItem("ranker", 0, fold));
   }
   holiscene::FoldAssignment assignment;
   assignment.set_folds(folds);
@@ -579,16 +556,7 @@ StatusOr<StageRunSummary> RunUnaryModelsStage(const StageContext& context) {
           HS_ASSIGN_OR_RETURN(model, TrainOneVsRest("scene", data.scene, data, spec.class_id,
                                                     spec.fold, scene_c, scene_gamma, config, seed));
         } else {
-          std::vector<std::string> frames;
-          for (size_t f = 0; f < data.frames.size(); ++f)
-            if (data.fold[f] != spec.fold) frames.push_back(data.frames[f]);
-          HS_ASSIGN_OR_RETURN(holiscene::SvmModel svm,
-                              TrainRankerOn(context, frames, data.ranker_c, data.ranker_gamma));
-          model.set_family("ranker");
-          model.set_fold(spec.fold);
-          *model.mutable_svm() = std::move(svm);
-          model.set_c(data.ranker_c);
-          model.set_gamma(data.ranker_gamma);
+          return Status::InvalidArgument("unary-models: no family \"" + spec.family + "\"");
         }
         for (size_t f = 0; f < data.frames.size(); ++f)
           if (spec.fold < 0 || data.fold[f] != spec.fold) model.add_frames(data.frames[f]);
@@ -717,9 +685,6 @@ StatusOr<std::unique_ptr<UnaryScorer>> UnaryScorer::Load(ArtifactStore& store, c
       if (index < 0 || index >= static_cast<int>(table.size()))
         return Status::Corruption(fmt::format("{}: class {} is out of range", where, m.class_id()));
       table[index] = std::move(svm);
-    } else if (m.family() == "ranker") {
-      if (!svm) return Status::Corruption(where + ": a ranker without its SVR");
-      scorer->ranker_[m.fold()] = std::move(svm);
     } else {
       return Status::Corruption(fmt::format("{}: unknown family \"{}\"", where, m.family()));
     }
@@ -789,12 +754,6 @@ std::vector<float> UnaryScorer::SceneScores(int fold, std::span<const float> des
     if ((*models)[s] && (*models)[s]->num_features() == static_cast<int>(row.size()))
       out[s] = static_cast<float>((*models)[s]->BinaryDecisionValue(row, 1));
   return out;
-}
-
-double UnaryScorer::RankerScore(int fold, std::span<const double> features) const {
-  auto it = ranker_.find(fold);
-  if (it == ranker_.end()) return std::numeric_limits<double>::quiet_NaN();
-  return it->second->Predict(features);
 }
 
 }  // namespace hs

@@ -10,8 +10,9 @@
 //       other class and the background, on the 10 geometry features of the training frames'
 //       ground-truth cuboids and some of their candidates (unary_models.candidates_per_frame),
 //       C and gamma by cross-validation (AUC, folds by frame) on its own rows;
-//   "scene-SS-<f>"         per scene type SS, an RBF C-SVC on the scene descriptor, likewise;
-//   "ranker-00-<f>"        the ranker's SVR with the ranker stage's C and gamma (folds only).
+//   "scene-SS-<f>"         per scene type SS, an RBF C-SVC on the scene descriptor, likewise.
+// (The ranker's out-of-fold models are the ranker stage's: it chooses the training frames'
+// candidates with them, and their scores are the candidates' ranking unaries.)
 // <f> is "all" (the model of the whole training split, which scores test frames) or "fK" (the
 // model that never saw fold K's frames, which scores them). Folds deal whole training frames
 // (shuffled by the experiment's seed) round-robin; "@folds" records them and "@classes" the
@@ -19,8 +20,7 @@
 // the finished models and trains only the rest; models train in parallel on the runner's
 // threads, each depending only on its own rows, so results do not depend on the thread count.
 // With unary_models.model_from the models (and @classes) are another experiment's, copied.
-// Reads: descriptors, candidates, proposals, gt-cuboids, layout, ranker (and the dataset's
-// split). Thread-safety: as RunPerFrameStage.
+// Reads: descriptors, candidates, proposals, gt-cuboids, layout (and the dataset's split). Thread-safety: as RunPerFrameStage.
 #pragma once
 
 #include <map>
@@ -37,7 +37,7 @@
 
 namespace hs {
 
-inline constexpr int kUnaryModelsCodeVersion = 1;
+inline constexpr int kUnaryModelsCodeVersion = 2;  // 2: no ranker models (the ranker stage's)
 
 StatusOr<StageKey> UnaryModelsStageKey(const StageContext& context);
 StatusOr<StageRunSummary> RunUnaryModelsStage(const StageContext& context);
@@ -72,7 +72,6 @@ class UnaryScorer {
   int num_scenes() const { return classes_.scenes_size(); }
   // The fold of a training frame, or -1 (the models of the whole split) for any other frame.
   int FoldOf(const std::string& frame) const;
-  bool has_ranker(int fold) const { return ranker_.count(fold) > 0; }
 
   // Calibrated probabilities (count x num_segmentation(), row-major) of `count` superpixel rows.
   Status SegmentationProbabilities(int fold, std::span<const float> rows, int count,
@@ -81,8 +80,6 @@ class UnaryScorer {
   std::vector<float> GeometryScores(int fold, const GeometryFeatures& features) const;
   // The scene decision values t_u, one per scene type.
   std::vector<float> SceneScores(int fold, std::span<const float> descriptor) const;
-  // The fold's ranker's predicted overlap of a proposal's features.
-  double RankerScore(int fold, std::span<const double> features) const;
 
  private:
   UnaryScorer() = default;
@@ -96,7 +93,6 @@ class UnaryScorer {
   std::map<int, Segmentation> segmentation_;                       // by fold
   std::map<int, std::vector<std::unique_ptr<SvmPredictor>>> geometry_;  // by fold, by class - 1
   std::map<int, std::vector<std::unique_ptr<SvmPredictor>>> scene_;     // by fold, by type
-  std::map<int, std::unique_ptr<SvmPredictor>> ranker_;                 // by fold
 };
 
 }  // namespace hs

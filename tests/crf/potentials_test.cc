@@ -154,7 +154,15 @@ TEST(Configurations, BuiltInSetHasThePapersRows) {
   // On candidates the background bias comes with the object potentials, and every row has a
   // bias per class; the truth rows (the paper's Table 1) have none.
   EXPECT_TRUE((*all)[14].Has(Potential::kBackground));
-  for (const Configuration& c : *all) EXPECT_EQ(c.class_bias, c.on_candidates) << c.name;
+  for (const Configuration& c : *all) {
+    EXPECT_EQ(c.class_bias, c.on_candidates) << c.name;
+    EXPECT_EQ(c.class_unaries, c.on_candidates) << c.name;
+  }
+  // The paper's row names: "app." = segmentation + scene appearance, "unaries" all three.
+  EXPECT_TRUE((*all)[4].Has(Potential::kScene));  // app. + scene-obj
+  EXPECT_TRUE((*all)[4].Has(Potential::kSegmentation));
+  EXPECT_FALSE((*all)[4].Has(Potential::kGeometry));
+  EXPECT_TRUE((*all)[7].Has(Potential::kGeometry));  // unaries + scene-obj
 }
 
 TEST(SceneGraphBuilder, RankingThresholdAndBackgroundEntries) {
@@ -235,6 +243,53 @@ TEST(SceneGraphBuilder, ClassBiasIsOneWeightPerClassAfterThePotentials) {
   iw->set_potential("class-bias");
   iw->set_value(1);
   EXPECT_FALSE(ParseConfiguration(with_initial, 1, "c").ok());
+}
+
+// "class-unaries": a weight per class for each of segmentation (background first) and geometry,
+// after the class biases, each carrying its class's own score on its label.
+TEST(SceneGraphBuilder, ClassUnariesWeighEachClassScore) {
+  holiscene::CrfContextConfig context;
+  auto tables = CountContextTables({{0, {Box(0, 0, 0.4, 1, 1, 1)}, {1}}}, 2, 1, context);
+  ASSERT_TRUE(tables.ok());
+  auto config = ParseConfiguration(
+      Config("candidates", {"segmentation", "geometry", "class-bias", "class-unaries"}), 1, "c");
+  ASSERT_TRUE(config.ok()) << config.status().message();
+  EXPECT_TRUE(config->class_unaries);
+  ASSERT_EQ(config->potentials.size(), 3u);  // segmentation, geometry, background
+  // 3 potentials, 2 biases, 3 segmentation (background, a, b), 2 geometry.
+  EXPECT_EQ(config->NumWeights(2), 10);
+  EXPECT_EQ(config->ClassSegmentationWeight(0, 2), 5);
+  EXPECT_EQ(config->ClassSegmentationWeight(2, 2), 7);
+  EXPECT_EQ(config->ClassSegmentationWeight(3, 2), -1);
+  EXPECT_EQ(config->ClassGeometryWeight(0, 2), -1);
+  EXPECT_EQ(config->ClassGeometryWeight(1, 2), 8);
+  EXPECT_EQ(config->ClassGeometryWeight(2, 2), 9);
+  EXPECT_EQ(config->InitialWeights(2).tail(7).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(config->WeightNames({"a", "b"}),
+            (std::vector<std::string>{"segmentation", "geometry", "background", "class-bias:a",
+                                      "class-bias:b", "segmentation:background", "segmentation:a",
+                                      "segmentation:b", "geometry:a", "geometry:b"}));
+  SceneInput input;
+  input.scene_potential = {0.5};
+  input.objects = {{Box(0, 0, 0.4, 1, 1, 1), {0.1f, 0.2f, 0.7f}, {1.5f, -0.5f}, 0.5f}};
+  auto g = BuildSceneGraph(*config, *tables, context, 0.5, input);
+  ASSERT_TRUE(g.ok()) << g.status().message();
+  const Eigen::MatrixXd& f = g->objects[0];  // T x L, L = 3 (background, a, b)
+  const float seg[] = {0.1f, 0.2f, 0.7f}, geo[] = {1.5f, -0.5f};
+  for (int l = 0; l < 3; ++l) {
+    for (int c = 0; c <= 2; ++c)
+      EXPECT_FLOAT_EQ(f(config->ClassSegmentationWeight(c, 2), l), l == c ? seg[c] : 0.0f)
+          << l << " " << c;
+    for (int c = 1; c <= 2; ++c)
+      EXPECT_FLOAT_EQ(f(config->ClassGeometryWeight(c, 2), l), l == c ? geo[c - 1] : 0.0f)
+          << l << " " << c;
+  }
+  // Without a unary to weigh, it is an error naming the field.
+  auto alone = ParseConfiguration(Config("candidates", {"ranking", "class-unaries"}), 1,
+                                  "crf.configurations[4]");
+  ASSERT_FALSE(alone.ok());
+  EXPECT_NE(alone.status().message().find("crf.configurations[4].potentials"), std::string::npos)
+      << alone.status().message();
 }
 
 }  // namespace

@@ -24,6 +24,7 @@
 #include "lib/core/proto_text.h"
 #include "lib/core/rng.h"
 #include "lib/geometry/iou3d.h"
+#include "lib/learn/svm.h"
 #include "lib/pipeline/boundary_stage.h"
 #include "lib/pipeline/dataset_stage.h"
 #include "lib/pipeline/evaluate.h"
@@ -312,6 +313,64 @@ void CheckHeldOutRanking(const StageContext& context, const StageKey& proposals,
   EXPECT_GT(r, 0.3);  // measured 0.43 (the cross-validated figure is 0.90)
 }
 
+// A training frame's candidates are scored by the ranker of the folds without it, a test
+// frame's by the whole split's: the scores stored are those models' predictions.
+void CheckOutOfFoldScores(const StageContext& context, const StageKey& ranker,
+                          const StageKey& proposals, const StageKey& candidates) {
+  ArtifactStore& store = *context.store;
+  auto dataset = DatasetStageKey(*context.experiment, context.experiment_dir);
+  ASSERT_TRUE(dataset.ok());
+  holiscene::Split split;
+  ASSERT_TRUE(store.Get(dataset->ItemKey("@split"), &split).ok());
+  holiscene::FoldAssignment folds;
+  ASSERT_TRUE(store.Get(ranker.ItemKey("@folds"), &folds).ok());
+  EXPECT_EQ(folds.folds(), std::min(kTrainFrames, context.experiment->ranker().folds()));
+  ASSERT_EQ(folds.fold_of_frame_size(), split.train_size());  // the training frames, each once
+  auto predictor_of = [&](const std::string& item) -> StatusOr<SvmPredictor> {
+    holiscene::RankerModel m;
+    const auto it = folds.fold_of_frame().find(item);
+    HS_RETURN_IF_ERROR(store.Get(
+        ranker.ItemKey(it == folds.fold_of_frame().end() ? "@model" : RankerFoldItem(it->second)),
+        &m));
+    if (it != folds.fold_of_frame().end()) {
+      // Trained on the frames of the other folds only.
+      int outside = 0;
+      for (const auto& [frame, fold] : folds.fold_of_frame()) outside += fold != it->second;
+      EXPECT_EQ(m.train_frames(), outside) << item;
+    }
+    return SvmPredictor::Create(m.svm());
+  };
+  holiscene::RankerModel whole_model;
+  ASSERT_TRUE(store.Get(ranker.ItemKey("@model"), &whole_model).ok());
+  auto whole = SvmPredictor::Create(whole_model.svm());
+  ASSERT_TRUE(whole.ok());
+  int frames = 0;
+  double largest_difference = 0;  // between a training frame's scores and @model's
+  for (const std::string& item : split.train()) ASSERT_TRUE(folds.fold_of_frame().count(item)) << item;
+  for (const auto* list : {&split.train(), &split.test()})
+    for (const std::string& item : *list) {
+      SCOPED_TRACE(item);
+      holiscene::FrameProposals fp;
+      ASSERT_TRUE(store.Get(proposals.ItemKey(item), &fp).ok());
+      holiscene::FrameCandidates fc;
+      ASSERT_TRUE(store.Get(candidates.ItemKey(item), &fc).ok());
+      auto predictor = predictor_of(item);
+      ASSERT_TRUE(predictor.ok()) << predictor.status().ToString();
+      for (int i = 0; i < fc.ranked_size(); ++i) {
+        const holiscene::Proposal& p = fp.proposals(fc.ranked(i));
+        const std::vector<double> row(p.features().begin(), p.features().end());
+        EXPECT_NEAR(fc.scores(i), predictor->Predict(row), 1e-5) << i;  // stored as float
+        if (list == &split.train())
+          largest_difference =
+              std::max(largest_difference, std::abs(whole->Predict(row) - fc.scores(i)));
+      }
+      ++frames;
+    }
+  EXPECT_EQ(frames, kFrames);
+  // The fold models are other models than the whole split's: somewhere they score otherwise.
+  EXPECT_GT(largest_difference, 1e-3);
+}
+
 void CheckEvaluations(const StageContext& context) {
   auto recall = EvaluateRecall(context);
   ASSERT_TRUE(recall.ok()) << recall.status().ToString();
@@ -396,7 +455,9 @@ void CheckBadConfigs(ArtifactStore& store, const holiscene::ExperimentConfig& go
   }
   // Only the good runs' stages are in the store.
   EXPECT_EQ(CountKeys(store, "proposals/"), kFrames + 2);   // frames, @features, @manifest
-  EXPECT_EQ(CountKeys(store, "ranker/"), 2);                // @model, @manifest
+  // @model, @folds, a model per fold, @manifest
+  EXPECT_EQ(CountKeys(store, "ranker/"),
+            3 + std::min(kTrainFrames, good.ranker().folds()));
   // frames and @manifest of the two candidate stages (3D IoU and region overlap)
   EXPECT_EQ(CountKeys(store, "candidates/"), 2 * (kFrames + 1));
 }
@@ -466,6 +527,10 @@ TEST_F(ProposalStageTest, StagesRunCacheAndMeetTheirContracts) {
   {
     SCOPED_TRACE("held-out ranking");
     CheckHeldOutRanking(context, proposals->key, candidates->key);
+  }
+  {
+    SCOPED_TRACE("out-of-fold scores");
+    CheckOutOfFoldScores(context, ranker->key, proposals->key, candidates->key);
   }
   {
     SCOPED_TRACE("evaluations");
