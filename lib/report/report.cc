@@ -1500,7 +1500,14 @@ Section ApSection(const std::vector<Experiment>& experiments) {
         ++n;
         AddSvgToGrid(RenderSvg(plot, 300, 240), f, &grid, &warnings);
       }
-      if (!grid.figures.empty()) s.blocks.push_back(std::move(grid));
+      if (!grid.figures.empty()) {
+        s.blocks.push_back(std::move(grid));
+      } else if (warnings.empty()) {
+        s.blocks.push_back(Note{Note::Kind::kInfo,
+                                e->name + ": no detection of \"" + main + "\" or the baseline "
+                                "matches a ground-truth cuboid of its class: no precision-recall "
+                                "curve to draw.", ""});
+      }
       for (Block& w : warnings) s.blocks.push_back(std::move(w));
     }
   }

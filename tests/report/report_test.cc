@@ -336,9 +336,22 @@ TEST_F(ReportTest, HtmlHoldsEveryTableAndPlotWithTheStoredFigures) {
   for (const char* id : {"id=\"fig4\"", "id=\"unaries-confusion-0-seg_geo\"",
                          "id=\"unaries-confusion-0-scene\"", "id=\"table1-confusion-0-objects\"",
                          "id=\"table1-confusion-0-scenes\"", "id=\"learning-curves-0\"",
-                         "id=\"learning-0-0\"", "id=\"table3-bars-0\"", "id=\"pr-curves-0\"",
-                         "id=\"gallery-0-0\""})
+                         "id=\"learning-0-0\"", "id=\"table3-bars-0\"", "id=\"gallery-0-0\""})
     EXPECT_NE(html.find(id), std::string::npos) << id;
+  // AP's precision-recall curves per class: drawn when the stored figures hold a point of one,
+  // else said. (On the tiny experiment whether any candidate is labelled its true class is
+  // chance.)
+  {
+    auto ap = StoredJson("ap");
+    ASSERT_TRUE(ap.ok()) << ap.status().ToString();
+    bool any_point = false;
+    for (const auto& [config, by_iou] : nlohmann::json::parse(*ap).at("curves").items())
+      for (const auto& [iou, by_class] : by_iou.items())
+        for (const auto& [cls, curve] : by_class.items())
+          any_point = any_point || !curve.at("recall").empty();
+    EXPECT_EQ(html.find("id=\"pr-curves-0\"") != std::string::npos, any_point);
+    EXPECT_EQ(html.find("no precision-recall curve to draw") != std::string::npos, !any_point);
+  }
   EXPECT_GE(Count(html, "<polyline"), 10);  // curves
   EXPECT_GE(Count(html, "<img alt=\""), 2);
   EXPECT_GE(Count(html, "src=\"data:image/png;base64,iVBORw0KGgo"), 2);  // PNG signature
