@@ -1,7 +1,11 @@
 // hs-eval: measurements of an experiment's stored results, as JSON (--json) or a short text.
 // Every evaluation is stored as metrics (lib/pipeline/metrics_stage.h): a rerun with nothing
 // changed reads them back.
+#include <algorithm>
 #include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -191,7 +195,14 @@ void PrintDetect(const json& e) {
   std::printf("detect: %d objects in %d %s frames; recall / precision / F1 (%%), release "
               "computation [one-to-one]\n", e.value("objects", 0), e.value("frames", 0),
               e.value("split", "").c_str());
-  for (const auto& [k, row] : e["K"].items()) {
+  // The JSON's keys sort as text ("15" before "8"): printed by K.
+  std::vector<std::string> ks;
+  for (const auto& [k, row] : e["K"].items()) ks.push_back(k);
+  std::sort(ks.begin(), ks.end(), [](const std::string& a, const std::string& b) {
+    return std::atoi(a.c_str()) < std::atoi(b.c_str());
+  });
+  for (const std::string& k : ks) {
+    const json& row = e["K"][k];
     std::printf("  K = %s (base recall %.1f%%)\n", k.c_str(), 100 * Num(e["base_recall"], k.c_str()));
     for (const json& name : e["configurations"]) {
       const std::string c = name.get<std::string>();
