@@ -1,5 +1,7 @@
 #include "lib/pipeline/frame_data.h"
 
+#include <algorithm>
+
 #include <fmt/format.h>
 
 #include "lib/core/rng.h"

@@ -991,14 +991,16 @@ Table DetectionTable(const std::string& id, const std::string& title, const std:
     for (const char* p : path) j = At(j, p);
     return At(j, std::to_string(k));
   };
+  // The paper's P, R, F1 cells (two decimals, as it prints them).
+  auto add_paper = [](Row* r, const PaperDetection& p) {
+    for (std::optional<double> v : {p.precision, p.recall, p.f1}) r->cells.push_back(PaperPercent(v, 2));
+  };
   // A row of the paper's figures alone.
   auto paper_row = [&](const std::string& label, const PaperDetection& p) {
     Row r;
     r.cells.push_back(TextCell(label));
     for (size_t i = 0; i < 3 * have.size(); ++i) r.cells.push_back(MissingCell());
-    r.cells.push_back(PaperPercent(p.precision, 2));
-    r.cells.push_back(PaperPercent(p.recall, 2));
-    r.cells.push_back(PaperPercent(p.f1, 2));
+    add_paper(&r, p);
     return r;
   };
   for (int k : ks) {
@@ -1022,12 +1024,7 @@ Table DetectionTable(const std::string& id, const std::string& title, const std:
         any = any || f != nullptr;
         for (const char* field : {"precision", "recall", "f1"}) r.cells.push_back(Percent(Number(At(f, field))));
       }
-      if (paper) {
-        const PaperDetection p = PaperTable2(c, k);
-        r.cells.push_back(PaperPercent(p.precision, 2));
-        r.cells.push_back(PaperPercent(p.recall, 2));
-        r.cells.push_back(PaperPercent(p.f1, 2));
-      }
+      if (paper) add_paper(&r, PaperTable2(c, k));
       if (any) t.rows.push_back(std::move(r));
     }
     for (size_t i = 0; i < have.size(); ++i) MarkMax(&t, 3 + 3 * i, begin, t.rows.size());
